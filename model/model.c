@@ -317,10 +317,9 @@ pf_status pf_muscle_eval(const pf_params *p, double l, double pg, pf_muscle_out 
                      l * 1e3, p->muscle.h * 1e3);
   pf__muscle_k k;
   pf__muscle_consts(p, &k);
-  o->F = pf__muscle_core(&k, l, pg, &o->r, &o->V);
-  /* F is affine in p: dF/dp = F(p = 1) - F(p = 0) exactly in the formula's terms */
+  const double F0 = pf__muscle_terms(&k, l, &o->dF_dp, &o->r, &o->V); /* F is affine in p */
+  o->F = pf__muscle_at(F0, o->dF_dp, pg);
   const double s2 = k.h2sq - l * l, s = sqrt(s2);
-  o->dF_dp = -s2 * k.inv_4pin2 + l * l * k.inv_n * k.inv_2pin;
   /* d/dl of each term of pf__muscle_core; d(1/s)/dl = l / s^3 */
   o->dF_dl = 2.0 * pg * l * k.inv_4pin2 + k.elastic0 +
              2.0 * l * k.inv_n * (pg * k.inv_2pin - k.Esi_ri * (k.inv_2pin - k.r_i / s)) +

@@ -83,17 +83,33 @@ static inline double pf__muscle_length(const pf_params *p, double C_att) {
 /* Muscle force of docs/model.md section 3 (eq. 14 with n_i), rearranged so that only
  * 1/sqrt(h^2 - l^2) is divided: [p l r - E s_i (l/r_i)(r - r_i)] l / (n_i s) with
  * r = s/(2 pi n_i) equals l^2/n_i [p/(2 pi n_i) - (E s_i / r_i)(1/(2 pi n_i) - r_i/s)].
- * The only implementation of the muscle force; inline because the right-hand side calls
- * it in its hot loop. No domain check (the caller ensures 0 < l < h). */
-static inline double pf__muscle_core(const pf__muscle_k *k, double l, double pg, double *r_out,
-                                     double *V_out) {
+ * The force is affine in the gauge pressure pg: F_mu = F0 + dF_dp pg with
+ * dF_dp = l^2/(2 pi n_i^2) - (h^2 - l^2)/(4 pi n_i^2) (the fibre term minus the end-cap
+ * term) and F0 = 2 pi r_i s_i E (l - l_i)/l_i - l^2/n_i (E s_i / r_i)(1/(2 pi n_i) - r_i/s).
+ * pf__muscle_terms gives F0 (returned), dF_dp, r and V at length l; pf__muscle_at forms the
+ * force from them. These are the only implementation of the muscle force (the simulation
+ * caches the terms per input sample and applies pf__muscle_at to them); inline because the
+ * right-hand side calls them in its hot loop. No domain check (the caller ensures
+ * 0 < l < h, pf__muscle_in_domain). */
+static inline int pf__muscle_in_domain(const pf_params *p, double l) {
+  return l > 0.0 && l < p->muscle.h;
+}
+static inline double pf__muscle_terms(const pf__muscle_k *k, double l, double *dF_dp, double *r_out,
+                                      double *V_out) {
   const double s2 = k->h2sq - l * l;
   const double s = sqrt(s2);
-  const double r = s * k->inv_2pin;
+  const double r = s * k->inv_2pin, ll = l * l * k->inv_n;
   if (r_out) *r_out = r;
   if (V_out) *V_out = PF_PI * r * r * l;
-  return -pg * s2 * k->inv_4pin2 + k->elastic0 * (l - k->l_i) +
-         l * l * k->inv_n * (pg * k->inv_2pin - k->Esi_ri * (k->inv_2pin - k->r_i / s));
+  *dF_dp = ll * k->inv_2pin - s2 * k->inv_4pin2;
+  return k->elastic0 * (l - k->l_i) - ll * k->Esi_ri * (k->inv_2pin - k->r_i / s);
+}
+static inline double pf__muscle_at(double F0, double dF_dp, double pg) { return F0 + dF_dp * pg; }
+static inline double pf__muscle_core(const pf__muscle_k *k, double l, double pg, double *r_out,
+                                     double *V_out) {
+  double dF_dp;
+  const double F0 = pf__muscle_terms(k, l, &dF_dp, r_out, V_out);
+  return pf__muscle_at(F0, dF_dp, pg);
 }
 
 static inline double pf__muscle_force(const pf_model *m, double l, double pg, double *r_out,
@@ -111,9 +127,12 @@ static inline double pf__muscle_dV_dl(const pf__muscle_k *k, double l) {
 static inline double pf__spring_force(const pf_params *p, double C_att) {
   return p->spring.k_m * C_att + p->spring.F_m0;
 }
+/* F_x from the unclipped Fx0 = F_mu - spring force. */
+static inline double pf__tendon_clip(const pf_params *p, double Fx0) {
+  return (p->linkage.tendon == PF_TENDON_UNILATERAL && Fx0 < 0.0) ? 0.0 : Fx0;
+}
 static inline double pf__tendon_tension(const pf_params *p, double Fmu, double C_att) {
-  const double Fx = Fmu - pf__spring_force(p, C_att);
-  return (p->linkage.tendon == PF_TENDON_UNILATERAL && Fx < 0.0) ? 0.0 : Fx;
+  return pf__tendon_clip(p, Fmu - pf__spring_force(p, C_att));
 }
 
 /* phi(x) of docs/model.md section 7: choked, subsonic, laminar near x = 1. */

@@ -52,7 +52,7 @@ typedef struct pf_params {
     int tendon;                     /* pf_tendon */
     double alpha_min, alpha_max;    /* rocker working range, rad */
   } linkage;
-  struct {
+  struct pf_muscle_params { /* named, like spring: the simulation's output cache is keyed on them */
     double l0;        /* pre-loaded muscle length at zero stroke, m */
     double l_i, r_i;  /* rest length and radius, m */
     double s_i;       /* inner chamber thickness, m */
@@ -62,7 +62,7 @@ typedef struct pf_params {
     double p_mu0;     /* initial gauge pressure in the muscle, Pa */
     int volume_change;/* 0 = off (paper), 1 = add -P dV/dt / V */
   } muscle;
-  struct {
+  struct pf_spring_params {
     double k_m;    /* spring rate, N/m */
     double F_m0;   /* spring preload, N */
     double C_att1; /* stroke at maximum flexion (spring preload stroke), m */

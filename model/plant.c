@@ -59,7 +59,9 @@ void pf__alpha_dir(const pf_model *m, pf_sim *s, size_t k, geo_dir *g) {
 
 
 double pf__dFmu_dpg(const pf_model *m, double l) {
-  return -(m->mk.h2sq - l * l) * m->mk.inv_4pin2 + l * l * m->mk.inv_n * m->mk.inv_2pin;
+  double d;
+  pf__muscle_terms(&m->mk, l, &d, NULL, NULL);
+  return d;
 }
 
 /* The coefficients of the state part of every tangent (from the partials in L). */

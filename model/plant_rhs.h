@@ -2,12 +2,14 @@
  * plant_rhs.h: the right-hand side of the dynamic plant (docs/model.md sections 3-9) and
  * the outputs at a sample, as inline functions for the integrator (simulate.c includes
  * this, and only it): the hot path pays no call, and the compiler sees the constant
- * arguments (no switching functions wanted, no record escaping). The derivatives for the
+ * arguments (no switching functions wanted, no record wanted). The derivatives for the
  * forward sensitivities stay in plant.c. Not installed, not public.
  *
  * The a1-only quantities (kF, kW1 per newton of weight, tendon length l5) come from the
  * workspace's per-sample cache, interpolated in a1 by cubic Hermite on short segments, or
- * from the closed form.
+ * from the closed form. The outputs at an input sample take the sample's own a1 and the
+ * per-sample output cache (pf_samp), whose values are those the chain below computes
+ * from the sample's l5: the same numbers by one code path.
  */
 #ifndef PF_PLANT_RHS_H
 #define PF_PLANT_RHS_H
@@ -17,150 +19,202 @@
 #include <math.h>
 #include <string.h>
 
-/* kF, kW1, l5 (and dl5/da1 when want_rate) at a1 = a1(t) into L. */
-static inline __attribute__((always_inline)) int kin_at(ctx *c, const pf_geo *geo, int want_rate, lin *L) {
-  const pf_model *m = c->m;
+/* The a1-only part at one evaluation. */
+typedef struct kin_pt {
+  double kF, kW1, l5, dl5_da;
+} kin_pt;
+
+/* kF, kW1, l5 (and dl5/da1 when want_rate, else 0) at a1 = a1(t) into k. */
+static inline __attribute__((always_inline)) int kin_at(ctx *c, const pf_geo *geo, double t,
+                                                        double a1, int want_rate, kin_pt *k) {
   pf_sim *s = c->s;
-  const double a1 = L->a1;
   const size_t sg = s->seg;
-  L->dl5_da = 0.0;
+  k->dl5_da = 0.0;
   if (geo) {
-    L->kF = geo->kF; L->kW1 = geo->kW1; L->l5 = geo->l5;
+    k->kF = geo->kF; k->kW1 = geo->kW1; k->l5 = geo->l5;
     return PF_OK;
   }
   const pf_geo *g0 = &s->geo[sg];
-  if (!s->exact_kin && g0->herm == 2) {
-    L->kF = g0->kF; L->kW1 = g0->kW1; L->l5 = g0->l5;
-    return PF_OK;
-  }
-  if (!s->exact_kin && g0->herm == 1) {
+  const int herm = s->exact_kin ? 0 : g0->herm;
+  if (herm == 1) {
     const double th = (a1 - s->a1[sg]) * g0->inv_da;
     const double(*pc)[3] = g0->pc;
-    L->kF = g0->kF + th * (pc[0][0] + th * (pc[0][1] + th * pc[0][2]));
-    L->kW1 = g0->kW1 + th * (pc[1][0] + th * (pc[1][1] + th * pc[1][2]));
-    L->l5 = g0->l5 + th * (pc[2][0] + th * (pc[2][1] + th * pc[2][2]));
+    k->kF = g0->kF + th * (pc[0][0] + th * (pc[0][1] + th * pc[0][2]));
+    k->kW1 = g0->kW1 + th * (pc[1][0] + th * (pc[1][1] + th * pc[1][2]));
+    k->l5 = g0->l5 + th * (pc[2][0] + th * (pc[2][1] + th * pc[2][2]));
     if (want_rate) /* derivative of the same interpolant, d th/d a1 = 1/da */
-      L->dl5_da = (pc[2][0] + th * (2 * pc[2][1] + th * 3 * pc[2][2])) * g0->inv_da;
+      k->dl5_da = (pc[2][0] + th * (2 * pc[2][1] + th * 3 * pc[2][2])) * g0->inv_da;
     return PF_OK;
   }
-  pf_kin k;
-  const int st = pf__kin(m, a1, &k, NULL);
+  if (herm == 2) {
+    k->kF = g0->kF; k->kW1 = g0->kW1; k->l5 = g0->l5;
+    return PF_OK;
+  }
+  pf_kin kk;
+  const int st = pf__kin(c->m, a1, &kk, NULL);
   if (st != PF_OK) {
-    c->err_t = L->t; c->err_a1 = a1; c->err_what = st;
+    c->err_t = t; c->err_a1 = a1; c->err_what = st;
     return st;
   }
-  L->kF = k.kF; L->kW1 = k.kW1; L->l5 = k.l5;
+  k->kF = kk.kF; k->kW1 = kk.kW1; k->l5 = kk.l5;
   pf_kin d;
-  if (want_rate && pf__kin_deriv(m, a1, &d)) L->dl5_da = d.l5;
+  if (want_rate && pf__kin_deriv(c->m, a1, &d)) k->dl5_da = d.l5;
   return PF_OK;
 }
 
 static inline double sat(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 static inline int sat_side(double v, double lo, double hi) { return v < lo ? -1 : (v > hi ? 1 : 0); }
 
-/* The algebraic chain of docs/model.md sections 3-5 from L's a1, kF, kW1, l5 and the
- * state y to the valve command (vin: the replayed command, ignored in closed loop): the
- * outputs at a sample and the first half of the right-hand side. */
-static inline __attribute__((always_inline)) int plant_alg(ctx *c, const double *y, double vin, lin *L) {
-  const pf_model *m = c->m;
+/* The state-independent links of sections 3-4 at tendon length l5: stroke, muscle length,
+ * the muscle force's terms (pf__muscle_terms), r, V and the spring force. Returns 0 when
+ * the muscle length is outside (0, h) (then only C_att and l are set). */
+typedef struct chain_pt {
+  double C_att, l, Fmu0, dFmu, r, V, Fs;
+} chain_pt;
+
+static inline __attribute__((always_inline)) int chain_at(const pf_model *m, double l5, chain_pt *q) {
   const pf_params *p = &m->p;
-  memcpy(L->y, y, sizeof L->y);
-  L->C_att = pf__stroke(p, L->l5);
-  const double l = L->l = pf__muscle_length(p, L->C_att);
-  if (!(l > 0.0 && l < p->muscle.h)) {
-    c->err_t = L->t; c->err_a1 = L->a1; c->err_l = l; c->err_what = PF_ERR_DOMAIN;
-    return PF_ERR_DOMAIN;
-  }
-  L->pg = y[2] - p->environment.p_atm;
-  L->Fmu = pf__muscle_force(m, l, L->pg, &L->r, &L->V);
-  L->Fx = pf__tendon_tension(p, L->Fmu, L->C_att);
-  L->g[0] = p->linkage.tendon == PF_TENDON_UNILATERAL ? L->Fmu - pf__spring_force(p, L->C_att) : 1.0;
-  L->taut = p->linkage.tendon != PF_TENDON_UNILATERAL || L->Fx > 0.0; /* 0: slack side */
-  L->F = L->kF * L->Fx + m->mg * L->kW1;
-  const double dac = L->a1 - c->ac;
-  L->g[1] = dac;
-  L->contact = dac > 0.0;
-  L->Fref = p->object.K_obj * (L->contact ? dac : 0.0);
-  L->e = L->Fref - L->F;
-  L->de = (L->e - y[4]) * m->inv_Tf;
-  L->u = p->controller.Kp * L->e + p->controller.Ki * y[3] + p->controller.Kd * L->de;
-  if (!c->s->has_vref) vin = L->u;
-  L->usat = sat_side(vin, p->valve.V_min, p->valve.V_max);
-  L->vlin = L->usat == 0 && !c->s->has_vref;
-  L->g[2] = vin - p->valve.V_min;
-  L->g[3] = vin - p->valve.V_max;
-  L->vref = sat(vin, p->valve.V_min, p->valve.V_max);
-  return PF_OK;
+  q->C_att = pf__stroke(p, l5);
+  q->l = pf__muscle_length(p, q->C_att);
+  if (!pf__muscle_in_domain(p, q->l)) return 0;
+  q->Fmu0 = pf__muscle_terms(&m->mk, q->l, &q->dFmu, &q->r, &q->V);
+  q->Fs = pf__spring_force(p, q->C_att);
+  return 1;
 }
 
-/* The outputs (no state derivative) at input sample k: a1, the kinematics and a replayed
- * command are the sample's own values, not the interpolants'. */
+/* The state-dependent algebraic chain of sections 3-5: from a1, kF, kW1, the muscle terms
+ * and the state to the valve command (vin: the replayed command, ignored in closed loop). */
+typedef struct alg_pt {
+  double pg, Fmu, Fx0 /* F_mu - spring force */, Fx, F, dac, Fref, e, de, u, vin, vref;
+  int taut, contact, usat;
+} alg_pt;
+
+static inline __attribute__((always_inline)) void alg_at(const ctx *c, double a1, double kF, double kW1,
+                                                         double Fmu0, double dFmu, double Fs,
+                                                         const double *y, double vin, alg_pt *A) {
+  const pf_model *m = c->m;
+  const pf_params *p = &m->p;
+  A->pg = y[2] - p->environment.p_atm;
+  A->Fmu = pf__muscle_at(Fmu0, dFmu, A->pg);
+  A->Fx0 = A->Fmu - Fs;
+  A->Fx = pf__tendon_clip(p, A->Fx0);
+  A->taut = p->linkage.tendon != PF_TENDON_UNILATERAL || A->Fx > 0.0; /* 0: slack side */
+  A->F = kF * A->Fx + m->mg * kW1;
+  A->dac = a1 - c->ac;
+  A->contact = A->dac > 0.0;
+  A->Fref = p->object.K_obj * (A->contact ? A->dac : 0.0);
+  A->e = A->Fref - A->F;
+  A->de = (A->e - y[4]) * m->inv_Tf;
+  A->u = p->controller.Kp * A->e + p->controller.Ki * y[3] + p->controller.Kd * A->de;
+  A->vin = c->s->has_vref ? vin : A->u;
+  A->usat = sat_side(A->vin, p->valve.V_min, p->valve.V_max);
+  A->vref = sat(A->vin, p->valve.V_min, p->valve.V_max);
+}
+
+/* The first four switching functions (NG) from the chain. */
+static inline __attribute__((always_inline)) void alg_switch(const pf_params *p, const alg_pt *A, double *g) {
+  g[0] = p->linkage.tendon == PF_TENDON_UNILATERAL ? A->Fx0 : 1.0;
+  g[1] = A->dac;
+  g[2] = A->vin - p->valve.V_min;
+  g[3] = A->vin - p->valve.V_max;
+}
+
+/* The record of the outputs' part (no state derivative) for the sensitivities. */
+static inline void record_alg(const ctx *c, double t, double a1, double rate, const kin_pt *k,
+                              const chain_pt *q, const alg_pt *A, const double *y, lin *L) {
+  L->t = t; L->a1 = a1; L->rate = rate;
+  memcpy(L->y, y, sizeof L->y);
+  L->kF = k->kF; L->kW1 = k->kW1; L->l5 = k->l5; L->dl5_da = k->dl5_da;
+  L->C_att = q->C_att; L->l = q->l; L->r = q->r; L->V = q->V;
+  L->pg = A->pg; L->Fmu = A->Fmu; L->Fx = A->Fx; L->F = A->F; L->Fref = A->Fref;
+  L->e = A->e; L->de = A->de; L->u = A->u; L->vref = A->vref;
+  L->taut = A->taut; L->contact = A->contact; L->usat = A->usat;
+  L->vlin = A->usat == 0 && !c->s->has_vref;
+}
+
+/* The domain error of a muscle length outside (0, h). */
+static inline int domain_err(ctx *c, double t, double a1, double l) {
+  c->err_t = t; c->err_a1 = a1; c->err_l = l; c->err_what = PF_ERR_DOMAIN;
+  return PF_ERR_DOMAIN;
+}
+
+/* The outputs (no state derivative) at input sample k into L: a1, the kinematics and a
+ * replayed command are the sample's own values, not the interpolants'. */
 static inline pf_status pf__plant_sample(ctx *c, size_t k, const double *y, lin *L) {
   pf_sim *s = c->s;
   const pf_geo *g = &s->geo[k];
-  L->t = s->t[k];
-  L->rate = 0.0;
-  L->a1 = s->a1[k]; /* the interpolant passes through the sample */
-  L->dl5_da = 0.0;
-  L->kF = g->kF; L->kW1 = g->kW1; L->l5 = g->l5;
-  return plant_alg(c, y, s->has_vref ? s->vref[k] : 0.0, L);
+  const kin_pt kp = {g->kF, g->kW1, g->l5, 0.0}; /* the interpolant passes through the sample */
+  chain_pt q;
+  if (!chain_at(c->m, kp.l5, &q)) return domain_err(c, s->t[k], s->a1[k], q.l);
+  alg_pt A;
+  alg_at(c, s->a1[k], kp.kF, kp.kW1, q.Fmu0, q.dFmu, q.Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
+  record_alg(c, s->t[k], s->a1[k], 0.0, &kp, &q, &A, y, L);
+  return PF_OK;
 }
 
-/* The right-hand side: pf__plant (the record L escapes, for the sensitivities) and
- * pf__rhs (a local record: the compiler drops the stores nobody reads) are this one
- * function, so both give the same numbers. */
-static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, const double *y,
-                                                            double *dy, const pf_geo *geo, lin *L) {
+/* The right-hand side at (t, y): dy (may be NULL: outputs only), the NG switching functions
+ * into g (may be NULL; with dy only) and, when L != NULL, the record of everything used
+ * (pf__plant, for the sensitivities). pf__plant and pf__rhs (L = NULL: the compiler drops
+ * the record) are this one function, so both give the same numbers. geo supplies the
+ * a1-only part at a sample time (NULL: from the interpolant or the closed form). */
+static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, const double *y, double *dy,
+                                                            double *g, const pf_geo *geo, lin *L) {
   const pf_model *m = c->m;
   const pf_params *p = &m->p;
   pf_sim *s = c->s;
   const int vc = p->muscle.volume_change && dy;
-  L->t = t;
-  L->rate = 0.0;
-  L->a1 = pf__input_a1(s, p->input.interp, t, vc ? &L->rate : NULL);
-  int st = kin_at(c, geo, vc, L);
+  double rate = 0.0;
+  const double a1 = pf__input_a1(s, p->input.interp, t, vc ? &rate : NULL);
+  kin_pt k;
+  int st = kin_at(c, geo, t, a1, vc, &k);
   if (st != PF_OK) return st;
-  if ((st = plant_alg(c, y, s->has_vref ? pf__input_vref(s, t) : 0.0, L)) != PF_OK) return st;
+  chain_pt q;
+  if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
+  alg_pt A;
+  alg_at(c, a1, k.kF, k.kW1, q.Fmu0, q.dFmu, q.Fs, y, s->has_vref ? pf__input_vref(s, t) : 0.0, &A);
+  if (L) record_alg(c, t, a1, rate, &k, &q, &A, y, L);
   if (!dy) return PF_OK;
   c->nrhs++;
   dy[0] = y[1];
-  dy[1] = m->wn2 * (p->valve.K_V * L->vref - y[0]) - m->two_zwn * y[1];
-  L->p1clamp = sat_side(y[0], 0.0, m->p1_max);
-  L->P1 = sat(y[0], 0.0, m->p1_max) + p->environment.p_atm;
+  dy[1] = m->wn2 * (p->valve.K_V * A.vref - y[0]) - m->two_zwn * y[1];
+  const double P1 = sat(y[0], 0.0, m->p1_max) + p->environment.p_atm;
   double x; /* the ratio the flow used: downstream over upstream */
-  L->G = pf__flow_x(&m->fk, L->P1, y[2], &x);
-  L->g[4] = y[0];
-  L->g[5] = y[0] - m->p1_max;
-  L->g[6] = x - m->fk.x_lam;
-  double dV_dt = 0.0;
-  L->volterm = 0.0;
-  if (vc) { /* dV/dl dl/da1 da1/dt; volterm for the tangent */
-    dV_dt = pf__muscle_dV_dl(&m->mk, L->l) * L->dl5_da * L->rate;
-    L->volterm = y[2] * dV_dt / L->V;
+  const double G = pf__flow_x(&m->fk, P1, y[2], &x);
+  if (g) {
+    alg_switch(p, &A, g);
+    g[4] = y[0];
+    g[5] = y[0] - m->p1_max;
+    g[6] = x - m->fk.x_lam;
   }
-  dy[2] = pf__pressure_rate(m->RT, vc, L->G, L->V, y[2], dV_dt);
+  double dV_dt = 0.0;
+  if (vc) dV_dt = pf__muscle_dV_dl(&m->mk, q.l) * k.dl5_da * rate; /* dV/dl dl/da1 da1/dt */
+  dy[2] = pf__pressure_rate(m->RT, vc, G, q.V, y[2], dV_dt);
   const double Ki = p->controller.Ki;
-  const int frozen = (L->u > p->valve.V_max && Ki * L->e > 0) || (L->u < p->valve.V_min && Ki * L->e < 0);
-  L->active = !(frozen || s->has_vref);
-  dy[3] = L->active ? L->e : 0.0;
-  dy[4] = L->de;
+  const int frozen = (A.u > p->valve.V_max && Ki * A.e > 0) || (A.u < p->valve.V_min && Ki * A.e < 0);
+  const int active = !(frozen || s->has_vref);
+  dy[3] = active ? A.e : 0.0;
+  dy[4] = A.de;
+  if (L) {
+    L->p1clamp = sat_side(y[0], 0.0, m->p1_max);
+    L->P1 = P1;
+    L->G = G;
+    L->volterm = vc ? y[2] * dV_dt / q.V : 0.0; /* for the tangent */
+    L->active = active;
+  }
   return PF_OK;
 }
 
-/* Outputs and state derivative at (t, y). dy may be NULL (outputs only). geo supplies the
- * a1-only part at a sample time (NULL: from the interpolant or the closed form). L is
- * filled with what was used. PF_OK or a status recorded in c. */
-static inline pf_status pf__plant(ctx *c, double t, const double *y, double *dy, const pf_geo *geo, lin *L) {
-  return plant_core(c, t, y, dy, geo, L);
+/* Outputs and state derivative at (t, y) with the record L (see plant_core). dy and g may
+ * be NULL. PF_OK or a status recorded in c. */
+static inline pf_status pf__plant(ctx *c, double t, const double *y, double *dy, double *g,
+                                  const pf_geo *geo, lin *L) {
+  return plant_core(c, t, y, dy, g, geo, L);
 }
 
 /* The state derivative alone (the same numbers as pf__plant) and, when g != NULL, the NG
  * switching functions: the integrator's hot path without sensitivities. */
 static inline __attribute__((always_inline)) pf_status pf__rhs(ctx *c, double t, const double *y, double *dy, double *g) {
-  lin L;
-  const int st = plant_core(c, t, y, dy, NULL, &L);
-  if (st == PF_OK && g) memcpy(g, L.g, sizeof L.g);
-  return st;
+  return plant_core(c, t, y, dy, g, NULL, NULL);
 }
 
 #endif

@@ -21,7 +21,7 @@
 #include <stddef.h>
 
 #define NY 5 /* state: p1, q1, P_mu, z_I, z_D */
-/* Switching functions of the right-hand side's kinks (pf__plant fills lin.g; a kink lies
+/* Switching functions of the right-hand side's kinks (pf__plant and pf__rhs fill g; a kink lies
  * where one changes sign): tendon tension before clipping (unilateral), a1 - alpha_contact,
  * controller output (or replayed command) - V_min and - V_max, p1 and p1 - K_V V_max (the
  * clamp), pressure ratio - x_lam (the laminar branch). */
@@ -43,6 +43,18 @@ typedef struct pf_geo {
   double th1, th2, beta;  /* pose angles for the trace */
   double dth1, dth2, dbeta; /* and their a1-derivatives (dstate = 1) */
 } pf_geo;
+
+/* Per-sample output cache: what the outputs at input sample k need besides the state,
+ * functions of the cached geometry (pf_geo) and of the muscle and spring parameters alone
+ * (the key: pf_params.muscle and .spring, compared whole, with a valid geometry). The
+ * muscle force there is pf__muscle_at(Fmu0, dFmu, pg), the tendon tension
+ * pf__tendon_clip(Fmu - Fs). */
+typedef struct pf_samp {
+  double kF, kW1;   /* the pf_geo values at the sample */
+  double Fmu0, dFmu; /* pf__muscle_terms at the sample's muscle length */
+  double Fs;        /* spring force k_m C_att + F_m0, N */
+  double l;         /* muscle length, m (the outputs check its domain) */
+} pf_samp;
 
 /* Largest a1 change across one input segment for which the RHS kinematics are taken
  * from the cubic Hermite interpolant of the cached sample values instead of the closed
@@ -84,7 +96,13 @@ struct pf_sim {
   struct pf_linkage_params geo_key; /* linkage the cache was computed with */
   double geo_kF_max, geo_l5_lo, geo_l5_hi; /* max |kF| and the l5 range over the samples */
   double geo_alo, geo_ahi;          /* the assemblable a1 range of the cached linkage, rad */
-  double *buf;                      /* trace storage */
+  pf_samp *samp;                    /* per-sample output cache */
+  int samp_valid;                   /* 0 after any change of the geometry cache */
+  struct pf_muscle_params samp_km;  /* its key */
+  struct pf_spring_params samp_ks;
+  double *buf;                      /* trace storage; the columns that depend on the input
+                                       and the parameters only (time, alpha1, l5, stroke,
+                                       angles) are written when a cache is filled */
   pf_trace tr;
   pf_sim_stats st;
   /* forward sensitivities (np = 0: off) */
@@ -105,7 +123,6 @@ struct pf_sim {
  * derivatives that do not depend on the direction. */
 typedef struct lin {
   double t, a1, rate, y[NY];
-  double g[NG]; /* switching functions (with dy only) */
   double kF, kW1, l5, dl5_da, l, C_att, s2, s, pg, V, r;
   double Fmu, Fx, F, Fref, e, de, u, vref;
   double P1, G, dV_dl, volterm;

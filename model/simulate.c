@@ -343,8 +343,7 @@ static inline __attribute__((always_inline)) int eval(ctx *c, double t, const do
                                                       double *g) {
   if (!c->s->np) return pf__rhs(c, t, y, dy, g);
   lin L;
-  const int st = pf__plant(c, t, y, dy, NULL, &L);
-  if (st == PF_OK && g) memcpy(g, L.g, sizeof L.g);
+  const int st = pf__plant(c, t, y, dy, g, NULL, &L);
   if (st != PF_OK) return st;
   return sens_rhs(c, &L, S, dS);
 }
@@ -393,9 +392,10 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->cb = malloc(n_max * sizeof(double));
     s->cc = malloc(n_max * sizeof(double));
     s->geo = malloc(n_max * sizeof(pf_geo));
+    s->samp = malloc(n_max * sizeof(pf_samp));
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->geo || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->geo || !s->samp || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -412,7 +412,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc);
-  free(s->geo); free(s->buf);
+  free(s->geo); free(s->samp); free(s->buf);
   free(s);
 }
 
@@ -483,8 +483,19 @@ void pf_sim_set_cancel(pf_sim *s, pf_sim_cancel_fn cancel, void *user) {
 const pf_trace *pf_sim_trace(const pf_sim *s) { return s ? &s->tr : NULL; }
 const pf_sim_stats *pf_sim_get_stats(const pf_sim *s) { return s ? &s->st : NULL; }
 
-/* How the right-hand side evaluates each segment of the cached geometry. */
+/* After the geometry cache was filled: how the right-hand side evaluates each of its
+ * segments, the trace columns of the input and the geometry (time, alpha1, l5, angles;
+ * written here once, not per run), and the output cache, which depends on it, is stale. */
 static void geo_segments(pf_sim *s) {
+  pf_trace *tr = &s->tr;
+  for (size_t i = 0; i < s->n; i++) {
+    const pf_geo *g = &s->geo[i];
+    tr->time_s[i] = s->t[i];
+    tr->alpha1_rad[i] = s->a1[i];
+    tr->l5_m[i] = g->l5;
+    tr->theta1_rad[i] = g->th1; tr->theta2_rad[i] = g->th2; tr->beta_rad[i] = g->beta;
+  }
+  s->samp_valid = 0;
   for (size_t i = 0; i + 1 < s->n; i++) {
     pf_geo *g = &s->geo[i];
     const double da = s->a1[i + 1] - s->a1[i];
@@ -511,6 +522,7 @@ static void geo_segments(pf_sim *s) {
 static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
   const pf_params *p = &m->p;
   if (s->geo_valid && memcmp(&s->geo_key, &p->linkage, sizeof s->geo_key) == 0) return PF_OK;
+  s->geo_valid = 0; /* a fill that fails half-way must not leave a valid-looking cache */
   double lo, hi;
   pf_assembly_range(m, &lo, &hi);
   s->geo_alo = lo;
@@ -599,22 +611,53 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
-static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *err) {
+/* The per-sample output cache (pf_samp) and the trace's stroke column from the geometry
+ * cache, unless they are valid for these muscle and spring parameters. A sample whose
+ * muscle length is outside (0, h) keeps NaN terms: its output reports the domain error. */
+static void fill_samp(const pf_model *m, pf_sim *s) {
+  const pf_params *p = &m->p;
+  if (s->samp_valid && memcmp(&s->samp_km, &p->muscle, sizeof s->samp_km) == 0 &&
+      memcmp(&s->samp_ks, &p->spring, sizeof s->samp_ks) == 0)
+    return;
+  for (size_t i = 0; i < s->n; i++) {
+    const pf_geo *g = &s->geo[i];
+    pf_samp *o = &s->samp[i];
+    chain_pt q;
+    o->kF = g->kF; o->kW1 = g->kW1;
+    if (chain_at(m, g->l5, &q)) {
+      o->Fmu0 = q.Fmu0; o->dFmu = q.dFmu; o->Fs = q.Fs;
+    } else
+      o->Fmu0 = o->dFmu = o->Fs = NAN;
+    o->l = q.l;
+    s->tr.stroke_m[i] = q.C_att;
+  }
+  memcpy(&s->samp_km, &p->muscle, sizeof s->samp_km);
+  memcpy(&s->samp_ks, &p->spring, sizeof s->samp_ks);
+  s->samp_valid = 1;
+}
+
+/* The trace columns that depend on the state at sample k, from the output cache: the same
+ * numbers as pf__plant_sample. PF_OK or the domain error recorded in c. */
+static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, const double *y) {
   pf_sim *s = c->s;
-  lin L;
-  const pf_geo *g = &s->geo[k];
-  if (pf__plant_sample(c, k, y, &L) != PF_OK) return fail_msg(c, err);
-  /* the stored a1 is the sample itself (the interpolant passes through it) */
+  const pf_samp *o = &s->samp[k];
+  if (!pf__muscle_in_domain(&c->m->p, o->l)) return domain_err(c, s->t[k], s->a1[k], o->l);
+  alg_pt A;
+  alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
   pf_trace *tr = &s->tr;
-  tr->time_s[k] = s->t[k];
-  tr->alpha1_rad[k] = s->a1[k];
-  tr->F_N[k] = L.F; tr->Fref_N[k] = L.Fref; tr->e_N[k] = L.e; tr->vref_V[k] = L.vref;
-  tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = y[2] - c->m->p.environment.p_atm;
-  tr->Fmu_N[k] = L.Fmu; tr->Fx_N[k] = L.Fx;
-  tr->l5_m[k] = g->l5;
-  tr->stroke_m[k] = L.C_att;
-  tr->theta1_rad[k] = g->th1; tr->theta2_rad[k] = g->th2; tr->beta_rad[k] = g->beta;
-  if (s->np && store_sens(c, k, &L, S) != PF_OK) return fail_msg(c, err);
+  tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
+  tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = A.pg;
+  tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;
+  return PF_OK;
+}
+
+/* The outputs at sample k and, with sensitivities, their sensitivities. */
+static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *err) {
+  if (store_out(c, k, y) != PF_OK) return fail_msg(c, err);
+  if (c->s->np) {
+    lin L;
+    if (pf__plant_sample(c, k, y, &L) != PF_OK || store_sens(c, k, &L, S) != PF_OK) return fail_msg(c, err);
+  }
   return PF_OK;
 }
 
@@ -640,6 +683,7 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   s->st.outside_a1 = NAN;
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
+  fill_samp(m, s);
   for (size_t i = 0; i < s->n; i++)
     if (s->a1[i] < p->linkage.alpha_min - 1e-12 || s->a1[i] > p->linkage.alpha_max + 1e-12) {
       s->st.first_outside_t = s->t[i];
@@ -773,10 +817,11 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, d
 static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
   pf_sim *s = c->s;
   const rk_tab *tb = R->tb;
-  const double tn = R->t + R->h;
+  const double tn = R->t + R->h, tlim = tn + 1e-12 * fabs(tn);
   const int nS = R->nS;
-  while (*next < s->n && s->t[*next] <= tn + 1e-12 * fabs(tn)) {
-    const double th = (s->t[*next] - R->t) / R->h;
+  size_t k = *next;
+  for (; k < s->n && s->t[k] <= tlim; k++) {
+    const double th = (s->t[k] - R->t) / R->h;
     if (th >= 1.0) {
       memcpy(R->yo, R->y1, sizeof R->yo);
       if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
@@ -787,15 +832,22 @@ static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
         dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
       if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
     }
-    const int st = store(c, *next, R->yo, R->So, err);
-    if (st != PF_OK) return st;
-    (*next)++;
+    const int st = nS ? store(c, k, R->yo, R->So, err)
+                      : (store_out(c, k, R->yo) == PF_OK ? PF_OK : fail_msg(c, err));
+    if (st != PF_OK) {
+      *next = k;
+      return st;
+    }
   }
-  for (int i = 0; i < NY; i++)
-    if (!isfinite(R->y1[i]))
-      return pf_seterr(err, PF_ERR_NONFINITE,
-                       "t = %.6g s: the %s is not finite (check the parameters' magnitudes)", tn,
-                       state_names[i]);
+  *next = k;
+  /* one test for the common case: a sum of finite states is finite (they are far from
+   * overflow), a non-finite one makes it non-finite */
+  if (!isfinite(R->y1[0] + R->y1[1] + R->y1[2] + R->y1[3] + R->y1[4]))
+    for (int i = 0; i < NY; i++)
+      if (!isfinite(R->y1[i]))
+        return pf_seterr(err, PF_ERR_NONFINITE,
+                         "t = %.6g s: the %s is not finite (check the parameters' magnitudes)", tn,
+                         state_names[i]);
   R->t = (*next >= s->n) ? s->t[s->n - 1] : tn;
   memcpy(R->y, R->y1, sizeof R->y);
   memcpy(R->K[0], R->K[tb->stages - 1], sizeof R->K[0]);
@@ -822,12 +874,12 @@ static int sliding_diagnosis(ctx *c, const rk_run *R, long n_lim, int budget, in
   if (s->has_vref || Ki == 0.0 || PF_SLIDE_SHARE * (double)n_lim < (double)tries) return fallback;
   lin L0, L1;
   double f[NY], y1[NY];
-  if (pf__plant(c, R->t, R->y, f, NULL, &L0) != PF_OK) return fallback;
+  if (pf__plant(c, R->t, R->y, f, NULL, NULL, &L0) != PF_OK) return fallback;
   /* du/dt with z_I frozen, by a forward difference over a fraction of a sample interval */
   const double d = PF_KINK_EPS * (s->t[1] - s->t[0]);
   for (int i = 0; i < NY; i++) y1[i] = R->y[i] + d * f[i];
   y1[3] = R->y[3];
-  if (pf__plant(c, R->t + d, y1, NULL, NULL, &L1) != PF_OK) return fallback;
+  if (pf__plant(c, R->t + d, y1, NULL, NULL, NULL, &L1) != PF_OK) return fallback;
   const double du_frozen = (L1.u - L0.u) / d, du_active = du_frozen + Ki * L0.e;
   const int top = fabs(L0.u - p->valve.V_max) <= fabs(L0.u - p->valve.V_min);
   const double vlim = top ? p->valve.V_max : p->valve.V_min;
@@ -961,7 +1013,7 @@ pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, d
   ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0};
   lin L;
   s->seg = 0;
-  if (pf__plant(&c, t, y, f, NULL, &L) != PF_OK) return fail_msg(&c, err);
+  if (pf__plant(&c, t, y, f, NULL, NULL, &L) != PF_OK) return fail_msg(&c, err);
   pf__linearize(m, &L);
   for (int k = 0; k < NY && J; k++) {
     double e[NY] = {0}, col[NY];
