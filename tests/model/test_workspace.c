@@ -5,7 +5,8 @@
  * of an option) and checks, for a workspace that has just simulated the nominal model,
  * that simulating the changed model is bit-identical (every trace column, the statistics,
  * or the same error) to a fresh workspace, and that going back to the nominal model
- * reproduces the first nominal run bit for bit. It also checks that the change was seen
+ * reproduces the first nominal run bit for bit, also after a linkage whose cache refill
+ * fails half-way (it assembles only part of the input). It also checks that the change was seen
  * at all (the force trace moved) for every entry that can affect the simulation.
  *
  * pf_sim_set_input_near (an encoder-size change of the angles, the geometry carried over
@@ -209,6 +210,16 @@ int main(void) {
   }
   printf("%d of %d entries tried, %d changed the force trace; all reused runs bit-identical\n",
          tried, pf_param_count(), moved);
+  /* a linkage that assembles the first samples (15 deg) but not the later ones (45 deg):
+   * the refill of the geometry cache fails half-way; the nominal model afterwards must not
+   * find a cache that looks valid for it */
+  pf_params pa = p0;
+  pa.linkage.l1 *= 1.2;
+  simulate(&pa, s, &reused);
+  CHECK(reused.status == PF_ERR_ASSEMBLY);
+  CHECK_STR_CONTAINS(reused.msg, "cannot be assembled");
+  simulate(&p0, s, &nom2);
+  CHECK(same(&nom, &nom2));
   CHECK(tried >= pf_param_count() - 1);
   pf_sim_destroy(s);
   pf_sim_destroy(s2);
