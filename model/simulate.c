@@ -11,7 +11,10 @@
  * output, Bogacki-Shampine 3(2) (default) or Dormand-Prince 5(4), stepping across the
  * input knots and interpolating the state at the sample times. The per-sample geometry
  * (a function of a1 and the linkage only) is cached in the pf_sim and reused while the
- * linkage and the input are unchanged, which is the common case in fits and sweeps.
+ * linkage and the input are unchanged, which is the common case in fits and sweeps; so
+ * are, per sample, the state-independent terms of the outputs (muscle-force terms, spring
+ * force; keyed on the muscle and spring parameters as well) and the trace columns that
+ * depend on the input and the geometry only.
  *
  * Forward sensitivities (pf_sim_set_sensitivities): S_j = dy/dtheta_j obeys
  * dS_j/dt = df/dy S_j + df/dtheta_j (plant.c) and is integrated with the same stages and
