@@ -45,7 +45,10 @@ static void help(int all) {
       "is maximised. It writes LINKAGE.ini and the mapped input (MAPPED.csv, default\n"
       "LINKAGE_input.csv) so that `pamfinger simulate --params LINKAGE.ini --input MAPPED.csv`\n"
       "reproduces that check. With no feasible design it writes the least violating one,\n"
-      "marked INFEASIBLE, with the single relaxation that makes one feasible, and exits 1.\n\n"
+      "marked INFEASIBLE, with the single relaxation that makes one feasible, and exits 1.\n"
+      "evaluate computes the same margins for an existing design; an infeasible one (an\n"
+      "enforced margin < 0) has its printout, summary (feasible,0) and report written and\n"
+      "exits 1, naming the worst violated constraint: exit 0 means the design does its job.\n\n"
       "finger/evaluate options (see docs/synthesis.md):\n"
       "  --finger P,M,D        phalanx lengths in mm (proximal, middle, distal incl. pulp)\n"
       "  --finger-set F:ROW    a row of datasets/fingers.csv, e.g. datasets/fingers.csv:index_p95\n"
@@ -496,18 +499,22 @@ static int run_evaluate(cli_ctx *c, const syn_args *a, const pf_syn_problem *pr,
     snprintf(title, sizeof title, "Evaluation of %s for finger %s", a->base, label);
     if (pf_syn_write_report(rep_st, pr, bp, NULL, title, label, NULL, &err)) { cli_error(c, "%s", err.msg); goto done; }
   }
-  if (!ev.feasible)
-    cli_warn(c, "the design violates constraint '%s' (margin %.4g %s)%s", pf_syn_con_name(ev.worst),
-             ev.margin[ev.worst] / pf_syn_con_scale(ev.worst), pf_syn_con_unit(ev.worst),
-             ev.nassembled == 0 ? "; it does not assemble anywhere in its working range, so "
-                                  "nothing that needs a pose was computed (n/a)"
-             : ev.nassembled < ev.n ? "; it assembles only at part of its working range: "
-                                      "figures cover that part, the tracking prediction is n/a"
-                                    : "");
-  rc = CLI_OK;
-done:
-  rc = cli_outputs_end(c, os, rc);
+  /* an infeasible design is a failed check, as an unconverged fit is for identify: its
+   * margins (summary, report) are the answer and are kept, but the exit status is 1 */
+  rc = cli_outputs_end(c, os, CLI_OK);
+  os = NULL;
   if (rc == CLI_OK && a->rep) cli_info(c, "wrote %s/report.md", a->rep);
+  if (rc == CLI_OK && !ev.feasible)
+    rc = cli_error(c, "the design is INFEASIBLE: it violates constraint '%s' (margin %.4g %s)%s",
+                   pf_syn_con_name(ev.worst), ev.margin[ev.worst] / pf_syn_con_scale(ev.worst),
+                   pf_syn_con_unit(ev.worst),
+                   ev.nassembled == 0 ? "; it does not assemble anywhere in its working range, so "
+                                        "nothing that needs a pose was computed (n/a)"
+                   : ev.nassembled < ev.n ? "; it assembles only at part of its working range: "
+                                            "figures cover that part, the tracking prediction is n/a"
+                                          : "");
+done:
+  if (os) rc = cli_outputs_end(c, os, rc);
   return rc;
 }
 

@@ -118,7 +118,8 @@ expect 2 "--generations '99999999999'" -- "$PF" synthesize finger --finger 40,25
 # --finger-set through the libcsv table reader: BOM and a 2000-character comment are fine,
 # a duplicated column, a duplicated row and a directory are errors
 printf '\xef\xbb\xbfname,proximal_mm,middle_mm,distal_mm\n# %02000d\nidx,40,25,"20"\n' 0 >fs1.csv
-"$PF" synthesize evaluate --params p.ini --finger-set fs1.csv:idx >out.txt 2>err.txt || fail "finger-set with BOM/long comment: $(cat err.txt)"
+# (read: the paper's linkage on this finger is evaluated, and is infeasible: exit 1)
+expect 1 "the design is INFEASIBLE" -- "$PF" synthesize evaluate --params p.ini --finger-set fs1.csv:idx
 grep -q "idx (40.00/25.00/20.00 mm)" out.txt || fail "finger-set values: $(head -3 out.txt)"
 printf 'name,proximal_mm,middle_mm,distal_mm,middle_mm\nidx,40,25,20,30\n' >fs2.csv
 expect 1 "fs2.csv:1:5: column 'middle_mm' appears twice (also column 3)" -- "$PF" synthesize evaluate --params p.ini --finger-set fs2.csv:idx

@@ -1,6 +1,7 @@
 #!/bin/bash
-# End-to-end test of `pamfinger synthesize`: evaluate of the paper's linkage (summary
-# rows, placement decides whether interference counts), finger synthesis on a small
+# End-to-end test of `pamfinger synthesize`: evaluate of the paper's linkage (infeasible:
+# exit 1 with summary and report written; summary rows, placement decides whether
+# interference counts), finger synthesis on a small
 # budget (feasible, tracks, its LINKAGE.ini and mapped input run in `simulate` with the
 # same RMSE, the report says which placement and whether it tracks, evaluate re-checks it
 # as feasible), an infeasible request (exit 1, the least violating design written and
@@ -13,14 +14,21 @@ PF="$1"; SRC="$2"
 . "$(dirname "$0")/lib.sh"
 val() { grep "^$1," "$2" | cut -d, -f2; }
 FS="$SRC/datasets/fingers.csv:paper_index"
-"$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --finger 40,25,20 --summary ev.csv -q || fail "evaluate exit $?"
+# the paper's linkage is infeasible on its finger (workspace, monotonic): exit 1, the
+# margins still written (summary feasible,0 and the report marked), the error names it
+"$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --finger 40,25,20 --summary ev.csv --report evrep -q 2>everr.txt; rc=$?
+[ $rc -eq 1 ] || fail "evaluate of an infeasible design: exit $rc (expected 1)"
+grep -q "error: the design is INFEASIBLE: it violates constraint 'monotonic'" everr.txt || fail "evaluate infeasible message: $(cat everr.txt)"
+grep -q '^feasible,0,$' ev.csv || fail "infeasible evaluate: summary lacks feasible,0"
+grep -q 'INFEASIBLE' evrep/report.md || fail "infeasible evaluate: report not marked"
 [ "$(head -1 ev.csv)" = "name,value,unit" ] || fail "summary header"
 grep -q '^margin.workspace,-' ev.csv || fail "paper design should violate the workspace"
 grep -qi 'nan' ev.csv && fail "NaN in summary"
 grep -q '^margin.interference,-' ev.csv || fail "paper design should cross the finger's plane"
 grep -q '^enforced.interference,0' ev.csv || fail "lateral placement must not enforce interference"
 grep -q '^enforced.dorsal,0' ev.csv || fail "side rule should not be enforced by default"
-"$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --finger 40,25,20 --placement sagittal --summary evs.csv -q || fail "evaluate sagittal exit $?"
+"$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --finger 40,25,20 --placement sagittal --summary evs.csv -q 2>/dev/null; rc=$?
+[ $rc -eq 1 ] || fail "evaluate sagittal (infeasible) exit $rc"
 grep -q '^enforced.interference,1' evs.csv || fail "sagittal placement must enforce interference"
 [ "$(val margin.interference ev.csv)" = "$(val margin.interference evs.csv)" ] || fail "interference margin depends on placement"
 # synthesis on a small budget
@@ -86,7 +94,8 @@ expect 2 "--bound l1=3 furlong:9cm: '3 furlong'" -- \
 [ -e B.ini ] && fail "output written for a bad --bound"
 # an unassembled design: what cannot be computed is empty (not available), never 0
 "$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --set linkage.l1=150mm \
-  --finger 40,25,20 --summary un.csv -q || fail "evaluate of an unassembled design: exit $?"
+  --finger 40,25,20 --summary un.csv -q 2>/dev/null; rc=$?
+[ $rc -eq 1 ] || fail "evaluate of an unassembled design: exit $rc (expected 1)"
 grep -q '^margin.assembly,-' un.csv || fail "unassembled design: no negative assembly margin"
 grep -q '^rmse_predicted,,N$' un.csv || fail "unassembled design: rmse_predicted is not empty: $(grep rmse_predicted un.csv)"
 grep -qiE ',(nan|inf)' un.csv && fail "NaN/Inf in the summary"
@@ -94,7 +103,8 @@ for row in 'sweep,,deg' 'kF_min,,' 'loop_gain_min,,' 'tendon_travel,,mm' 'margin
   grep -qx "$row" un.csv || fail "unassembled design: no row '$row' (0 would read as measured): $(grep "^${row%%,*}," un.csv)"
 done
 "$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --set linkage.l1=150mm \
-  --finger 40,25,20 >un.txt 2>un.err || fail "evaluate of an unassembled design (printout): exit $?"
+  --finger 40,25,20 >un.txt 2>un.err; rc=$?
+[ $rc -eq 1 ] || fail "evaluate of an unassembled design (printout): exit $rc"
 for row in 'sweep_deg +n/a$' 'kF +n/a$' 'loop_gain +n/a$' 'assembled +0 of 81 samples'; do
   grep -qE "^$row" un.txt || fail "unassembled design: printout lacks '$row': $(cat un.txt)"
 done
