@@ -147,7 +147,8 @@ int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double l
 
 /* SIGINT/SIGTERM: the first one sets a flag (the signal number) that progress callbacks
  * turn into a cancellation and cli_outputs_end into an abort and exit 128+signal; a
- * second one terminates at once (default action). Installed by main. */
+ * second one terminates at once (default action). SIGXFSZ is ignored, so that a write
+ * over the file-size limit fails (EFBIG) and the run cleans up. Installed by main. */
 void cli_signals_install(void);
 /* The signal received so far, 0 if none. */
 int cli_interrupted(void);

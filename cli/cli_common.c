@@ -349,6 +349,11 @@ void cli_signals_install(void) {
   sa.sa_flags = SA_RESETHAND;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
+  /* over a file-size limit (ulimit -f) write() fails with EFBIG instead of the process
+   * being killed by SIGXFSZ: the run then fails like on a full disk, temp files removed */
+  sa.sa_handler = SIG_IGN;
+  sa.sa_flags = 0;
+  sigaction(SIGXFSZ, &sa, NULL);
 }
 
 int cli_interrupted(void) { return (int)g_signal; }
