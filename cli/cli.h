@@ -121,6 +121,15 @@ int cli_sensitivity_demo(const cli_ctx *c, struct pf_report *r, int level, const
 
 /* ---------------------------------------------------------------- strict option values */
 
+/* getopt_long of every subcommand runs with opterr = 0 and a short-option string that
+ * starts with ':' (CLI_GETOPT_SHORT "qvh"), so that it returns ':' for an option missing
+ * its value and '?' for an unknown one; cli_option_error turns ch into the one usage
+ * error naming the option: "option '--save' needs a value", "unknown option '--bogus'",
+ * "ambiguous option '--s' (--set, --save, --si)", "option '--si' takes no value". */
+#define CLI_GETOPT_SHORT ":"
+struct option;
+int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts);
+
 /* Flags of cli_parse_double: the bound itself is excluded. */
 enum { CLI_OPEN_LO = 1, CLI_OPEN_HI = 2 };
 /* Whole number in [lo, hi] (decimal, no trailing text, no overflow) into *out. Returns

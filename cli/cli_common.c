@@ -6,6 +6,7 @@
 #include "pf_clock.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -333,6 +334,35 @@ int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double l
   *a = x;
   *b = y;
   return CLI_OK;
+}
+
+/* ---------------------------------------------------------------- getopt errors */
+
+int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts) {
+  if (optopt && !(optind > 1 && optind <= argc && !strncmp(argv[optind - 1], "--", 2)))
+    return ch == ':' ? cli_usage_error(c, "option '-%c' needs a value", optopt)
+                     : cli_usage_error(c, "unknown option '-%c'", optopt);
+  const char *arg = optind > 1 && optind <= argc ? argv[optind - 1] : "?";
+  const char *eq = strchr(arg, '=');
+  const int len = eq ? (int)(eq - arg) : (int)strlen(arg);
+  if (ch == ':') return cli_usage_error(c, "option '%.*s' needs a value", len, arg);
+  const char *name = arg + 2;
+  const int nlen = len - 2;
+  char list[512] = "";
+  int n = 0;
+  const struct option *match = NULL; /* an exact name, else the one prefix match */
+  for (const struct option *o = opts; nlen > 0 && o->name; o++) {
+    if (strncmp(o->name, name, (size_t)nlen)) continue;
+    if ((int)strlen(o->name) == nlen) { match = o; n = 1; break; }
+    const size_t used = strlen(list);
+    snprintf(list + used, sizeof list - used, "%s--%s", n ? ", " : "", o->name);
+    match = o;
+    n++;
+  }
+  if (n > 1) return cli_usage_error(c, "ambiguous option '%.*s' (%s)", len, arg, list);
+  if (n == 1 && eq && match->has_arg == no_argument)
+    return cli_usage_error(c, "option '--%s' takes no value (got '%s')", match->name, arg);
+  return cli_usage_error(c, "unknown option '%.*s'", len, arg);
 }
 
 /* ---------------------------------------------------------------- signals */

@@ -143,14 +143,15 @@ int cmd_demo(int argc, char **argv) {
                                        {0, 0, 0, 0}};
   int ch;
   optind = 1;
-  while ((ch = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
+  opterr = 0;
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
     switch (ch) {
     case 'o': out = optarg; break;
     case 'd': data = optarg; break;
     case 'Q': quick = 1; break;
     case 'q': c.quiet = 1; break;
     case 'h': help(); return CLI_OK;
-    default: return cli_usage_error(&c, "unknown option");
+    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
   if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);

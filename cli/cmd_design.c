@@ -218,7 +218,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
   double lo = 0, hi = 0;
   optind = 1;
   opterr = 0;
-  while ((ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
     case 'p': a->pfile = optarg; break;
     case 's': if (cli_sets_add(c, &a->sets, optarg)) return CLI_USAGE; break;
@@ -293,8 +293,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'q': c->quiet = 1; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(); return -1;
-    default:
-      return cli_usage_error(c, "unknown option or missing value: '%s'", argv[optind - 1]);
+    default: return cli_option_error(c, ch, argc, argv, opts);
     }
   }
   if (c->quiet) c->tty = 0;

@@ -240,7 +240,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
       {"columns", required_argument, 0, 'M'},  {0, 0, 0, 0}};
   int ch;
   optind = 1;
-  while ((ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  opterr = 0;
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     int st = CLI_OK;
     switch (ch) {
     case 'p': a->pfile = optarg; break;
@@ -269,7 +270,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
     case 'q': c->quiet = 1; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(); *help_shown = 1; return CLI_OK;
-    default: return cli_usage_error(c, "unknown option");
+    default: return cli_option_error(c, ch, argc, argv, opts);
     }
     if (st != CLI_OK) return CLI_USAGE;
   }

@@ -36,7 +36,8 @@ int cmd_params(int argc, char **argv) {
                                        {0, 0, 0, 0}};
   int ch;
   optind = 1;
-  while ((ch = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
+  opterr = 0;
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
     switch (ch) {
     case 'p': file = optarg; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
@@ -44,7 +45,7 @@ int cmd_params(int argc, char **argv) {
     case 'S': si = 1; break;
     case 'q': c.quiet = 1; break;
     case 'h': help(); return CLI_OK;
-    default: return cli_usage_error(&c, "unknown option");
+    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
   if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);

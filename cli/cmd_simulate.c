@@ -58,7 +58,8 @@ int cmd_simulate(int argc, char **argv) {
                                        {0, 0, 0, 0}};
   int ch;
   optind = 1;
-  while ((ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  opterr = 0;
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
     case 'p': pfile = optarg; break;
     case 'i': in = optarg; break;
@@ -70,7 +71,7 @@ int cmd_simulate(int argc, char **argv) {
     case 'q': c.quiet = 1; break;
     case 'v': c.verbose = 1; break;
     case 'h': help(); return CLI_OK;
-    default: return cli_usage_error(&c, "unknown option");
+    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
   if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);

@@ -251,7 +251,7 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
   long v;
   optind = 1;
   opterr = 0;
-  while ((ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
     case 'P': a->pts = optarg; break;
     case 't':
@@ -319,8 +319,7 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
     case 'q': c->quiet = 1; c->tty = 0; break;
     case 'v': c->verbose = 1; break;
     case 'h': path_help(); return -1;
-    default:
-      return cli_usage_error(c, "unknown or incomplete option '%s'", argv[optind - 1]);
+    default: return cli_option_error(c, ch, argc, argv, opts);
     }
   }
   if (optind < argc) return cli_usage_error(c, "unexpected argument '%s'", argv[optind]);

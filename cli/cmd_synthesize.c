@@ -332,7 +332,8 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
   const double inf = HUGE_VAL;
   int ch, r = CLI_OK;
   optind = 1;
-  while (r == CLI_OK && (ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  opterr = 0;
+  while (r == CLI_OK && (ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
     case 'f': a->fspec = optarg; break;
     case 'F': a->fset = optarg; break;
@@ -382,7 +383,7 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
     case 'q': c->quiet = 1; c->tty = 0; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(0); return -1;
-    default: r = cli_usage_error(c, "unknown option"); break;
+    default: r = cli_option_error(c, ch, argc, argv, opts); break;
     }
   }
   if (r == CLI_OK && optind < argc) r = cli_usage_error(c, "unexpected argument '%s'", argv[optind]);

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # test_ux_cli.sh: what a demanding new user runs into. A write over the file-size limit
 # (ulimit -f) fails like a full disk (exit 1, "File too large", the existing output kept,
-# no temp file left) instead of the process being killed by SIGXFSZ.
+# no temp file left) instead of the process being killed by SIGXFSZ. A bad option is one
+# usage error (exit 2) that names it and says what is wrong: a missing value is not
+# "unknown option", an abbreviation that fits several options lists them.
 # Usage: bash test_ux_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF=$1
@@ -24,6 +26,25 @@ grep -q "File too large" err.txt || fail "ulimit -f: no 'File too large': $(cat 
 [ "$(cat big.csv)" = keep ] || fail "ulimit -f: the existing output changed"
 [ -e rep ] && fail "ulimit -f: a report directory was created"
 no_temps "ulimit -f"
+
+# --- option errors: one message, from pamfinger, naming the option (exit 2)
+one_msg() { # exactly one error line (getopt's own "params: ..." line is off)
+  [ "$(grep -c . err.txt)" = 2 ] || fail "$*: not one error + hint: $(cat err.txt)"
+  grep -q '^pamfinger ' err.txt && ! grep -qv '^pamfinger \|^Try ' err.txt || fail "$*: stray message: $(cat err.txt)"
+}
+expect 2 "pamfinger params: error: option '--save' needs a value" -- "$PF" params --save; one_msg "params --save"
+expect 2 "pamfinger simulate: error: option '--output' needs a value" -- "$PF" simulate --input in.csv --output; one_msg "simulate --output"
+expect 2 "pamfinger identify: error: option '--data' needs a value" -- "$PF" identify --data; one_msg "identify --data"
+expect 2 "pamfinger design: error: option '--fit' needs a value" -- "$PF" design --fit
+expect 2 "pamfinger synthesize finger: error: option '--out' needs a value" -- "$PF" synthesize finger --finger 40,25,20 --out
+expect 2 "pamfinger synthesize path: error: option '--points' needs a value" -- "$PF" synthesize path --points
+expect 2 "pamfinger sensitivity: error: option '--vary' needs a value" -- "$PF" sensitivity --input in.csv --vary
+expect 2 "pamfinger demo: error: unknown option '--zzz'" -- "$PF" demo --zzz; one_msg "demo --zzz"
+expect 2 "unknown option '--bogus'" -- "$PF" params --bogus=3
+expect 2 "unknown option '-x'" -- "$PF" params -qx
+expect 2 "ambiguous option '--s' (--set, --save, --si)" -- "$PF" params --s x
+expect 2 "option '--closed-loop' takes no value (got '--clo=1')" -- "$PF" simulate --input in.csv --output q.csv --clo=1
+[ -e q.csv ] && fail "an option error wrote q.csv"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
 echo "all ux CLI checks passed"
