@@ -1,6 +1,7 @@
 # lib.sh: helpers shared by the CLI test scripts (sourced, not a test itself).
 # fail MSG...            record a failure
 # expect CODE SUB -- CMD run CMD; its exit code must be CODE and stderr contain SUB
+# no_temps WHAT          no pamfinger temp file (NAME.tmp.XXXXXX) anywhere below .
 fails=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
 # shortest FILE...       every number of the CSV files (comment lines skipped) is the
@@ -29,4 +30,9 @@ expect() {
   if [ -n "$sub" ] && ! grep -qF -- "$sub" err.txt; then
     fail "missing '$sub' in stderr of: $* ; got: $(head -c 300 err.txt)"
   fi
+}
+no_temps() {
+  local t
+  t=$(find . -name '*.tmp.*' | head -3)
+  [ -z "$t" ] || fail "temp files left after $1: $t"
 }

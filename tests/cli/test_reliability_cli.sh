@@ -12,11 +12,6 @@ SRC=$2
 . "$(dirname "$0")/lib.sh"
 rm -rf ./* 2>/dev/null
 cp "$SRC/datasets/steps.csv" in.csv
-no_temps() { # no temp file anywhere below .
-  local t
-  t=$(find . -name '*.tmp.*' | head -3)
-  [ -z "$t" ] || fail "temp files left after $1: $t"
-}
 same() { cmp -s "$1" "$2" || fail "$1 changed ($3)"; }
 
 # --- an output that is an input (compared as files, not strings) is refused

@@ -6,16 +6,9 @@
 # "unknown option", an abbreviation that fits several options lists them.
 # Usage: bash test_ux_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
-PF=$1
-SRC=$2
+PF="$1"; SRC="$2"
 . "$(dirname "$0")/lib.sh"
-rm -rf ./* 2>/dev/null
-cp "$SRC/datasets/steps.csv" in.csv
-no_temps() { # no temp file anywhere below .
-  local t
-  t=$(find . -name '*.tmp.*' | head -3)
-  [ -z "$t" ] || fail "temp files left after $1: $t"
-}
+rm -rf ./* 2>/dev/null; cp "$SRC/datasets/steps.csv" in.csv
 
 # --- over the file-size limit: a clean failure, not SIGXFSZ (the trace is ~1.7 MB)
 echo keep >big.csv
