@@ -15,15 +15,20 @@
 
 enum { CLI_OK = 0, CLI_FAIL = 1, CLI_USAGE = 2 };
 
+typedef struct pf_outset pf_outset;
+
 /* Verbosity and progress settings of one invocation. */
 typedef struct cli_ctx {
-  const char *cmd; /* "simulate", ... for messages */
-  int quiet;       /* --quiet: only errors */
-  int verbose;     /* --verbose: extra detail */
-  int tty;         /* stderr is a terminal and not quiet: show progress */
+  const char *cmd;  /* "simulate", ... for messages */
+  int quiet;        /* --quiet: only errors */
+  int verbose;      /* --verbose: extra detail */
+  int tty;          /* stderr is a terminal and not quiet: show progress */
+  pf_outset *outer; /* NULL, or the output set of a caller (demo) that the outputs join */
 } cli_ctx;
 
-void cli_init(cli_ctx *c, const char *cmd);
+/* outer: NULL for a command of its own; else the caller's output set (see
+ * cli_outputs_begin). */
+void cli_init(cli_ctx *c, const char *cmd, pf_outset *outer);
 /* "pamfinger CMD: error: ..." on stderr; returns CLI_FAIL. */
 int cli_error(const cli_ctx *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* Usage error: message plus "try 'pamfinger CMD --help'"; returns CLI_USAGE. */
@@ -169,7 +174,9 @@ int cli_sim_cancel(double t_s, void *user);
 
 /* Output transaction of one invocation (status/pf_file.h). Each helper prints its own
  * error naming the option (exit 1: the output cannot be written, or is an input); they
- * return NULL / CLI_FAIL on failure. */
+ * return NULL / CLI_FAIL on failure. With c->outer (a subcommand run by the demo) the
+ * outputs join that set instead: cli_outputs_begin returns it and cli_outputs_end leaves
+ * it to its owner, who commits or aborts all parts together. */
 pf_outset *cli_outputs_begin(const cli_ctx *c);
 /* Registers an input so that no output may be the same file. */
 int cli_outputs_input(const cli_ctx *c, pf_outset *os, const char *opt, const char *path);
@@ -178,18 +185,20 @@ const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, c
 /* Staging directory for the output directory `dir`, or NULL. */
 const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, const char *dir);
 /* Commits (rc == CLI_OK and no signal) or aborts, destroys os; returns the exit code
- * (rc, CLI_FAIL if the commit failed, 128+signal if interrupted). */
+ * (rc, CLI_FAIL if the commit failed, 128+signal if interrupted). os == c->outer: only
+ * the exit code (the owner of the set ends it). */
 int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc);
 
-/* Subcommands (cli/cmd_*.c). Each parses its own options and has --help. */
-int cmd_simulate(int argc, char **argv);
-int cmd_params(int argc, char **argv);
-int cmd_demo(int argc, char **argv);
-int cmd_identify(int argc, char **argv);
-int cmd_design(int argc, char **argv);
-int cmd_synthesize(int argc, char **argv);
+/* Subcommands (cli/cmd_*.c). Each parses its own options and has --help. outer: NULL
+ * (main), or the demo's output set that the subcommand's outputs join (cli_init). */
+int cmd_simulate(int argc, char **argv, pf_outset *outer);
+int cmd_params(int argc, char **argv, pf_outset *outer);
+int cmd_demo(int argc, char **argv, pf_outset *outer);
+int cmd_identify(int argc, char **argv, pf_outset *outer);
+int cmd_design(int argc, char **argv, pf_outset *outer);
+int cmd_synthesize(int argc, char **argv, pf_outset *outer);
 /* `synthesize path` (cmd_synth_path.c); argv[0] is "path". */
 int cli_synth_path(cli_ctx *c, int argc, char **argv);
-int cmd_sensitivity(int argc, char **argv);
+int cmd_sensitivity(int argc, char **argv, pf_outset *outer);
 
 #endif

@@ -17,9 +17,10 @@
 #include <time.h>
 #include <unistd.h>
 
-void cli_init(cli_ctx *c, const char *cmd) {
+void cli_init(cli_ctx *c, const char *cmd, pf_outset *outer) {
   memset(c, 0, sizeof *c);
   c->cmd = cmd;
+  c->outer = outer;
   c->tty = isatty(fileno(stderr));
 }
 
@@ -399,6 +400,7 @@ int cli_sim_cancel(double t_s, void *user) {
 /* ---------------------------------------------------------------- outputs */
 
 pf_outset *cli_outputs_begin(const cli_ctx *c) {
+  if (c->outer) return c->outer;
   pf_error err;
   pf_outset *os = pf_outset_create(&err);
   if (!os) cli_error(c, "%s", err.msg);
@@ -432,6 +434,7 @@ const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, co
 }
 
 int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc) {
+  if (os && os == c->outer) return cli_exit_code(rc); /* its owner commits or aborts */
   if (cli_interrupted()) {
     const int sig = cli_interrupted();
     cli_error(c, "interrupted by %s: stopped, no output written, temporary files removed",

@@ -4,7 +4,10 @@
  * scenario and the steps input simulated with Table 1 (out/simulate_*), and, when the
  * front ends are built, an identification on the synthetic recorded runs, a default
  * sensitivity study and a finger synthesis. Each part is the same code path as the
- * corresponding subcommand; out/README.md links the reports.
+ * corresponding subcommand; out/README.md links the reports. The demo is one output
+ * transaction: every part's outputs join one pf_outset (cli_ctx.outer), committed with
+ * the index only when every part succeeded; a failed or interrupted part stops the demo
+ * and leaves DIR as it was.
  */
 #define _GNU_SOURCE
 #include "cli.h"
@@ -35,7 +38,9 @@ static void help(void) {
          "               with one comparison run, a 5 x 5 sensitivity grid instead of 9 x 9,\n"
          "               synthesis with 40 generations instead of 120\n"
          "  -q, --quiet  errors only\n"
-         "  -h, --help   this text\n");
+         "  -h, --help   this text\n\n"
+         "All reports and the index DIR/README.md are written together at the end: a part\n"
+         "that fails stops the demo, and DIR is left as it was (exit 1; SIGINT/SIGTERM: 130/143).\n");
 }
 
 typedef struct part { const char *name, *dir; int rc; } part;
@@ -59,7 +64,8 @@ static void dpaths_free(demo_paths *d) {
   for (int i = 0; i < d->n; i++) free(d->p[i]);
 }
 
-/* The index page out/README.md (written atomically: an old index survives a failure). */
+/* The index page out/README.md (committed with the reports: only a demo whose every part
+ * succeeded writes one). */
 typedef struct index_ctx { const char *data; const part *parts; int np, quick; } index_ctx;
 static int write_index(FILE *f, void *user) {
   const index_ctx *x = user;
@@ -69,22 +75,45 @@ static int write_index(FILE *f, void *user) {
     fprintf(f, "A quick first look: the identification has no validation run, the design no "
                "verification fit, the sensitivity grid is 5 x 5 and the synthesis ran 40 "
                "generations. Run `pamfinger demo` without `--quick` for the full examples.\n\n");
-  for (int i = 0; i < x->np; i++) {
-    if (x->parts[i].rc == 0) fprintf(f, "- [%s](%s/report.md)\n", x->parts[i].name, x->parts[i].dir);
-    else fprintf(f, "- %s: FAILED (exit %d)\n", x->parts[i].name, x->parts[i].rc);
-  }
+  for (int i = 0; i < x->np; i++) fprintf(f, "- [%s](%s/report.md)\n", x->parts[i].name, x->parts[i].dir);
   return PF_OK;
 }
 
-static int run_cmd(const cli_ctx *c, int (*fn)(int, char **), char **argv) {
+/* One demo: its paths, its output set, the parts run so far and the directories it
+ * created (removed again, when still empty, if the demo fails). */
+typedef struct demo_run {
+  cli_ctx *c;
+  demo_paths dp;
+  pf_outset *os;
+  part parts[8];
+  int np, failed;
+  char *made[8];
+  int nmade;
+} demo_run;
+
+/* A part runs only while no signal arrived, every path was built and no part failed. */
+static int demo_go(const demo_run *d) { return !cli_interrupted() && !d->dp.nomem && !d->failed; }
+
+/* Creates a part's directory (its files are staged inside it), remembering a new one. */
+static void demo_mkdir(demo_run *d, const char *dir) {
+  if (dir && mkdir(dir, 0777) == 0 && d->nmade < (int)(sizeof d->made / sizeof d->made[0]))
+    d->made[d->nmade++] = (char *)dir;
+}
+
+/* Runs `pamfinger ARGV` with its outputs joining the demo's set, as part `name`. */
+static void run_part(demo_run *d, const char *name, const char *dir, int (*fn)(int, char **, pf_outset *),
+                     char **argv) {
+  if (!demo_go(d)) return;
   int argc = 0;
   while (argv[argc]) argc++;
-  if (!c->quiet) {
+  if (!d->c->quiet) {
     fprintf(stderr, "pamfinger demo: running pamfinger");
     for (int i = 0; i < argc; i++) fprintf(stderr, " %s", argv[i]);
     fputc('\n', stderr);
   }
-  return fn(argc, argv);
+  const int rc = fn(argc, argv, d->os);
+  d->parts[d->np++] = (part){name, dir, rc};
+  if (rc) d->failed = 1;
 }
 
 /* Ends argv at the first argument equal to arg and the one before it when that is an
@@ -98,19 +127,22 @@ static void cut_at(char **argv, const char *arg) {
 }
 
 #ifdef PF_HAVE_SENSITIVITY
-static int demo_sensitivity(const cli_ctx *c, const char *dir, const char *params, const char *input,
-                            int grid_n) {
+/* The report goes to a staging directory of the demo's output set (committed with the rest). */
+static int demo_sensitivity(const cli_ctx *c, pf_outset *os, const char *dir, const char *params,
+                            const char *input, int grid_n) {
   if (!c->quiet) fprintf(stderr, "pamfinger demo: sensitivity study on %s -> %s\n", input, dir);
   pf_params p;
   static pf_param_origins o;
   if (cli_load_params(c, params, NULL, &p, &o) != CLI_OK) return CLI_FAIL;
+  const char *stage = cli_outputs_dir(c, os, "--out", dir);
+  if (!stage) return CLI_FAIL;
   pf_error err;
   pf_run_data run;
   memset(&run, 0, sizeof run);
   if (cli_read_run(c, input, NULL, NULL, &p, &o, &run) != CLI_OK) return CLI_FAIL;
   int rc = CLI_OK;
-  pf_report *r = rc == CLI_OK ? pf_report_create(dir, "Sensitivity of force tracking (demo)", &err) : NULL;
-  if (rc == CLI_OK && !r) rc = cli_error(c, "%s", err.msg);
+  pf_report *r = pf_report_create(stage, "Sensitivity of force tracking (demo)", &err);
+  if (!r) rc = cli_error(c, "%s", err.msg);
   if (r) {
     pf_report_para(r, "Default study of `pamfinger demo` on `%s` with the paper's parameters: "
                       "local sensitivities of every tracking metric to the controller gains and "
@@ -130,9 +162,82 @@ static int demo_sensitivity(const cli_ctx *c, const char *dir, const char *param
 }
 #endif
 
-int cmd_demo(int argc, char **argv) {
+/* The parts of the demo, in order (each runs only while demo_go). */
+static void demo_parts(demo_run *d, const char *out, const char *data, const char *table1,
+                       const char *in_free, const char *in_steps, int quick) {
+  demo_paths *dp = &d->dp;
+  char *d1 = dpath(dp, "%s/simulate_free_motion", out);
+  char *d2 = dpath(dp, "%s/simulate_steps", out);
+  char *o1 = dpath(dp, "%s/simulate_free_motion/trace.csv", out);
+  char *o2 = dpath(dp, "%s/simulate_steps/trace.csv", out);
+  char *q = "--quiet"; /* sub-runs print their summaries to stdout only with -v */
+  if (demo_go(d)) {
+    demo_mkdir(d, d1);
+    char *a[] = {"simulate", "--params", (char *)table1, "--input", (char *)in_free, "--output", o1, "--report", d1, q, NULL};
+    run_part(d, "Paper free-motion scenario, Table 1", "simulate_free_motion", cmd_simulate, a);
+  }
+  if (demo_go(d)) {
+    demo_mkdir(d, d2);
+    char *a[] = {"simulate", "--params", (char *)table1, "--input", (char *)in_steps, "--output", o2, "--report", d2, q, NULL};
+    run_part(d, "Steps input, Table 1", "simulate_steps", cmd_simulate, a);
+  }
+#ifdef PF_HAVE_IDENTIFY
+  { /* fit of the six default parameters to the synthetic noisy steps run, validated on the
+     * synthetic free-motion run (datasets/synthetic/README.md: true values known) */
+    char *did = dpath(dp, "%s/identify", out);
+    char *fit = dpath(dp, "%s/identify/fitted.ini", out);
+    char *sum = dpath(dp, "%s/identify/summary.csv", out);
+    char *run1 = dpath(dp, "%s/synthetic/steps_noisy.csv", data);
+    char *run2 = dpath(dp, "%s/synthetic/free_motion_noisy.csv", data);
+    if (demo_go(d)) demo_mkdir(d, did);
+    char *a[] = {"identify", "--params", (char *)table1, "--data", run1, "--out", fit, "--report", did,
+                 "--summary", sum, q, "--validate", run2, NULL};
+    if (quick) cut_at(a, "--validate"); /* no validation run */
+    run_part(d, "Identification on synthetic recorded runs", "identify", cmd_identify, a);
+  }
+  { /* experiment design with a small budget (a 4-s replay experiment of 8 levels, 40
+     * evaluations) and its verification; the full default takes minutes */
+    char *dd = dpath(dp, "%s/design", out);
+    char *ex = dpath(dp, "%s/design/experiment.csv", out);
+    char *sum = dpath(dp, "%s/design/summary.csv", out);
+    if (demo_go(d)) demo_mkdir(d, dd);
+    char *a[] = {"design", "--params", (char *)table1, "--out", ex, "--report", dd, "--summary", sum,
+                 "--duration", "4s", "--levels", "8", "--evals", "40", q, "--compare", (char *)in_steps,
+                 "--compare", (char *)in_free, "--verify", NULL};
+    if (quick && !dp->nomem) cut_at(a, in_free); /* one comparison run, no verification fit */
+    run_part(d, "Experiment design (small budget)", "design", cmd_design, a);
+  }
+#endif
+#ifdef PF_HAVE_SENSITIVITY
+  { /* default study on the steps input: local sensitivities and the Kp x F_m0 grid */
+    char *dsens = dpath(dp, "%s/sensitivity", out);
+    if (demo_go(d)) {
+      demo_mkdir(d, dsens);
+      const int rc = demo_sensitivity(d->c, d->os, dsens, table1, in_steps, quick ? 5 : 9);
+      d->parts[d->np++] = (part){"Sensitivity of force tracking (steps input)", "sensitivity", rc};
+      if (rc) d->failed = 1;
+    }
+  }
+#endif
+#ifdef PF_HAVE_SYNTHESIZE
+  { /* linkage synthesis for a 95th-percentile index finger */
+    char *dsyn = dpath(dp, "%s/synthesis", out);
+    char *ini = dpath(dp, "%s/synthesis/LINKAGE_index_p95.ini", out);
+    char *sum = dpath(dp, "%s/synthesis/summary.csv", out);
+    char *fset = dpath(dp, "%s/fingers.csv:index_p95", data);
+    if (demo_go(d)) demo_mkdir(d, dsyn);
+    char *a[] = {"synthesize", "finger", "--finger-set", fset, "--base", (char *)table1, "--out", ini,
+                 "--report", dsyn, "--summary", sum, q, "--generations", "40", NULL};
+    if (!quick) cut_at(a, "--generations"); /* the default 120 */
+    run_part(d, "Linkage synthesis, 95th-percentile index finger", "synthesis", cmd_synthesize, a);
+  }
+#endif
+  (void)data;
+}
+
+int cmd_demo(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "demo");
+  cli_init(&c, "demo", outer);
   const char *out = "out", *data = "datasets";
   int quick = 0;
   static const struct option opts[] = {{"out", required_argument, 0, 'o'},
@@ -155,109 +260,42 @@ int cmd_demo(int argc, char **argv) {
     }
   }
   if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
-  demo_paths dp = {{0}, 0, 0};
-  char *in_free = dpath(&dp, "%s/paper_free_motion.csv", data);
-  char *in_steps = dpath(&dp, "%s/steps.csv", data);
-  char *table1 = dpath(&dp, "%s/table1.ini", data);
-  if (dp.nomem) {
-    dpaths_free(&dp);
-    return cli_error(&c, "out of memory");
-  }
-  if (!cli_exists(in_free) || !cli_exists(table1)) {
-    dpaths_free(&dp);
-    return cli_error(&c, "cannot find the shipped data in '%s' (run from the repository root or pass --data DIR)", data);
-  }
-  if (mkdir(out, 0777) != 0 && !cli_exists(out)) {
-    dpaths_free(&dp);
-    return cli_error(&c, "cannot create %s: %s", out, strerror(errno));
-  }
-  char *d1 = dpath(&dp, "%s/simulate_free_motion", out);
-  char *d2 = dpath(&dp, "%s/simulate_steps", out);
-  char *o1 = dpath(&dp, "%s/simulate_free_motion/trace.csv", out);
-  char *o2 = dpath(&dp, "%s/simulate_steps/trace.csv", out);
-  part parts[8];
-  int np = 0;
-  const char *q = c.quiet ? "--quiet" : "--quiet"; /* sub-runs print their summaries to stdout only with -v */
-  /* a part runs only while no signal arrived and every path was built */
-#define DEMO_GO (!cli_interrupted() && !dp.nomem)
-  if (DEMO_GO) {
-    mkdir(d1, 0777);
-    char *a[] = {"simulate", "--params", table1, "--input", in_free, "--output", o1, "--report", d1, (char *)q, NULL};
-    parts[np++] = (part){"Paper free-motion scenario, Table 1", "simulate_free_motion", run_cmd(&c, cmd_simulate, a)};
-  }
-  if (DEMO_GO) {
-    mkdir(d2, 0777);
-    char *a[] = {"simulate", "--params", table1, "--input", in_steps, "--output", o2, "--report", d2, (char *)q, NULL};
-    parts[np++] = (part){"Steps input, Table 1", "simulate_steps", run_cmd(&c, cmd_simulate, a)};
-  }
-#ifdef PF_HAVE_IDENTIFY
-  { /* fit of the six default parameters to the synthetic noisy steps run, validated on the
-     * synthetic free-motion run (datasets/synthetic/README.md: true values known) */
-    char *did = dpath(&dp, "%s/identify", out);
-    char *fit = dpath(&dp, "%s/identify/fitted.ini", out);
-    char *sum = dpath(&dp, "%s/identify/summary.csv", out);
-    char *run1 = dpath(&dp, "%s/synthetic/steps_noisy.csv", data);
-    char *run2 = dpath(&dp, "%s/synthetic/free_motion_noisy.csv", data);
-    if (DEMO_GO) mkdir(did, 0777);
-    char *a[] = {"identify", "--params", table1, "--data", run1, "--out", fit, "--report", did,
-                 "--summary", sum, "--quiet", "--validate", run2, NULL};
-    if (quick) cut_at(a, "--validate"); /* no validation run */
-    if (DEMO_GO) parts[np++] = (part){"Identification on synthetic recorded runs", "identify", run_cmd(&c, cmd_identify, a)};
-  }
-#endif
-#ifdef PF_HAVE_IDENTIFY
-  { /* experiment design with a small budget (a 4-s replay experiment of 8 levels, 40
-     * evaluations) and its verification; the full default takes minutes */
-    char *dd = dpath(&dp, "%s/design", out);
-    char *ex = dpath(&dp, "%s/design/experiment.csv", out);
-    char *sum = dpath(&dp, "%s/design/summary.csv", out);
-    if (DEMO_GO) mkdir(dd, 0777);
-    char *a[] = {"design", "--params", table1, "--out", ex, "--report", dd, "--summary", sum,
-                 "--duration", "4s", "--levels", "8", "--evals", "40", "--quiet", "--compare", in_steps,
-                 "--compare", in_free, "--verify", NULL};
-    if (quick && !dp.nomem) cut_at(a, in_free); /* one comparison run, no verification fit */
-    if (DEMO_GO) parts[np++] = (part){"Experiment design (small budget)", "design", run_cmd(&c, cmd_design, a)};
-  }
-#endif
-#ifdef PF_HAVE_SENSITIVITY
-  { /* default study on the steps input: local sensitivities and the Kp x F_m0 grid */
-    char *dsens = dpath(&dp, "%s/sensitivity", out);
-    if (DEMO_GO)
-      parts[np++] = (part){"Sensitivity of force tracking (steps input)", "sensitivity",
-                           demo_sensitivity(&c, dsens, table1, in_steps, quick ? 5 : 9)};
-  }
-#endif
-
-#ifdef PF_HAVE_SYNTHESIZE
-  { /* linkage synthesis for a 95th-percentile index finger */
-    char *dsyn = dpath(&dp, "%s/synthesis", out);
-    char *ini = dpath(&dp, "%s/synthesis/LINKAGE_index_p95.ini", out);
-    char *sum = dpath(&dp, "%s/synthesis/summary.csv", out);
-    char *fset = dpath(&dp, "%s/fingers.csv:index_p95", data);
-    if (DEMO_GO) mkdir(dsyn, 0777);
-    char *a[] = {"synthesize", "finger", "--finger-set", fset, "--base", table1, "--out", ini,
-                 "--report", dsyn, "--summary", sum, "--quiet", "--generations", "40", NULL};
-    if (!quick) cut_at(a, "--generations"); /* the default 120 */
-    if (DEMO_GO) parts[np++] = (part){"Linkage synthesis, 95th-percentile index finger", "synthesis",
-                         run_cmd(&c, cmd_synthesize, a)};
-  }
-#endif
-
-#undef DEMO_GO
-  /* index page: only for a demo that ran to its end (an interrupted one keeps the old) */
-  char *idx = dpath(&dp, "%s/README.md", out);
-  int failed = 0;
-  if (dp.nomem) failed = cli_error(&c, "out of memory");
-  else if (!cli_interrupted()) {
-    index_ctx ic = {data, parts, np, quick};
+  demo_run d;
+  memset(&d, 0, sizeof d);
+  d.c = &c;
+  char *in_free = dpath(&d.dp, "%s/paper_free_motion.csv", data);
+  char *in_steps = dpath(&d.dp, "%s/steps.csv", data);
+  char *table1 = dpath(&d.dp, "%s/table1.ini", data);
+  char *idx = dpath(&d.dp, "%s/README.md", out);
+  int rc = CLI_FAIL;
+  const char *idx_st = NULL;
+  const int out_new = !cli_exists(out);
+  if (d.dp.nomem) cli_error(&c, "out of memory");
+  else if (!cli_exists(in_free) || !cli_exists(table1))
+    cli_error(&c, "cannot find the shipped data in '%s' (run from the repository root or pass --data DIR)", data);
+  else if (mkdir(out, 0777) != 0 && errno != EEXIST)
+    cli_error(&c, "cannot create %s: %s", out, strerror(errno));
+  else if ((d.os = cli_outputs_begin(&c)) && (idx_st = cli_outputs_file(&c, d.os, "--out", idx)))
+    rc = CLI_OK;
+  if (out_new && cli_exists(out)) d.made[d.nmade++] = (char *)out; /* removed again on failure */
+  if (rc == CLI_OK) demo_parts(&d, out, data, table1, in_free, in_steps, quick);
+  if (rc == CLI_OK && d.dp.nomem) rc = cli_error(&c, "out of memory");
+  if (rc == CLI_OK && !d.failed && !cli_interrupted()) {
+    index_ctx ic = {data, d.parts, d.np, quick};
     pf_error err;
-    if (pf_write_atomic(idx, write_index, &ic, &err) != PF_OK) failed = cli_error(&c, "%s", err.msg);
+    if (pf_write_atomic(idx_st, write_index, &ic, &err) != PF_OK) rc = cli_error(&c, "%s", err.msg);
   }
-  for (int i = 0; i < np; i++) {
-    if (parts[i].rc) failed++;
-    if (!c.quiet) fprintf(stderr, "pamfinger demo: %-45s %s\n", parts[i].name, parts[i].rc ? "FAILED" : "ok");
+  for (int i = 0; i < d.np; i++)
+    if (!c.quiet) fprintf(stderr, "pamfinger demo: %-45s %s\n", d.parts[i].name, d.parts[i].rc ? "FAILED" : "ok");
+  if (d.failed) rc = CLI_FAIL;
+  if (d.failed && !cli_interrupted()) {
+    cli_error(&c, "part '%s' failed (exit %d): the demo stopped and changed nothing under %s/ "
+                  "(the earlier reports and index are kept)", d.parts[d.np - 1].name, d.parts[d.np - 1].rc, out);
   }
-  if (!c.quiet && !failed && !cli_interrupted()) fprintf(stderr, "pamfinger demo: reports under %s/ (index: %s)\n", out, idx);
-  dpaths_free(&dp);
-  return cli_exit_code(failed ? CLI_FAIL : CLI_OK);
+  rc = d.os ? cli_outputs_end(&c, d.os, rc) : cli_exit_code(rc);
+  if (rc != CLI_OK)
+    for (int i = d.nmade - 1; i >= 0; i--) rmdir(d.made[i]); /* only the ones still empty */
+  else if (!c.quiet) fprintf(stderr, "pamfinger demo: reports under %s/ (index: %s)\n", out, idx);
+  dpaths_free(&d.dp);
+  return rc;
 }

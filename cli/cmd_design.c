@@ -454,9 +454,9 @@ static void print_result(const dargs *a, const pf_design_result *res, const pf_d
   if (ver) print_verify(ver, spec);
 }
 
-int cmd_design(int argc, char **argv) {
+int cmd_design(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "design");
+  cli_init(&c, "design", outer);
   static dargs a;
   memset(&a, 0, sizeof a);
   pf_design_default_options(&a.o);

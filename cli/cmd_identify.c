@@ -429,9 +429,9 @@ static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_
   return rc;
 }
 
-int cmd_identify(int argc, char **argv) {
+int cmd_identify(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "identify");
+  cli_init(&c, "identify", outer);
   static id_args a;
   memset(&a, 0, sizeof a);
   a.min_fit = 10.0;

@@ -21,9 +21,9 @@ static void help(void) {
          "  -h, --help      this text\n");
 }
 
-int cmd_params(int argc, char **argv) {
+int cmd_params(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "params");
+  cli_init(&c, "params", outer);
   const char *file = NULL, *save = NULL;
   int si = 0;
   cli_sets sets = {0};

@@ -197,9 +197,9 @@ static void print_study(const pf_study *st, int meth, const char *in, int k, con
   printf("reading     %s\n", reading);
 }
 
-int cmd_sensitivity(int argc, char **argv) {
+int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "sensitivity");
+  cli_init(&c, "sensitivity", outer);
   const char *pfile = NULL, *in = NULL, *rep = NULL, *csv = NULL, *method = "local", *metric = NULL;
   const char *columns = NULL;
   const char *vary[PF_STUDY_MAX_K];

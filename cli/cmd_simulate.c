@@ -39,9 +39,9 @@ static void help(void) {
       "  -h, --help       this text\n");
 }
 
-int cmd_simulate(int argc, char **argv) {
+int cmd_simulate(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "simulate");
+  cli_init(&c, "simulate", outer);
   const char *pfile = NULL, *in = NULL, *out = NULL, *rep = NULL, *columns = NULL;
   int closed = 0;
   cli_sets sets = {0};

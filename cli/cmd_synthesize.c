@@ -627,9 +627,9 @@ done:
   return rc;
 }
 
-int cmd_synthesize(int argc, char **argv) {
+int cmd_synthesize(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "synthesize");
+  cli_init(&c, "synthesize", outer);
   if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
     help(1);
     return argc < 2 ? CLI_USAGE : CLI_OK;

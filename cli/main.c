@@ -12,7 +12,7 @@
 
 typedef struct subcmd {
   const char *name;
-  int (*fn)(int, char **);
+  int (*fn)(int, char **, pf_outset *);
   const char *summary;
 } subcmd;
 
@@ -71,7 +71,7 @@ int main(int argc, char **argv) {
   }
   cli_signals_install();
   for (int i = 0; i < NCMDS; i++)
-    if (!strcmp(argv[1], cmds[i].name)) return finish(cmds[i].fn(argc - 1, argv + 1), argv[1]);
+    if (!strcmp(argv[1], cmds[i].name)) return finish(cmds[i].fn(argc - 1, argv + 1, NULL), argv[1]);
   fprintf(stderr, "pamfinger: unknown command '%s'\n\n", argv[1]);
   usage(stderr);
   return CLI_USAGE;

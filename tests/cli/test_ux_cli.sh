@@ -3,7 +3,11 @@
 # (ulimit -f) fails like a full disk (exit 1, "File too large", the existing output kept,
 # no temp file left) instead of the process being killed by SIGXFSZ. A bad option is one
 # usage error (exit 2) that names it and says what is wrong: a missing value is not
-# "unknown option", an abbreviation that fits several options lists them.
+# "unknown option", an abbreviation that fits several options lists them. `demo` is one
+# transaction: a part that fails (here the identification, on a broken copy of its data)
+# stops the demo, exit 1 naming the part, and leaves DIR exactly as it was: the earlier
+# parts' reports (which ran fine) are not committed, the old index and reports stay, no
+# temp file, no new directory.
 # Usage: bash test_ux_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF="$1"; SRC="$2"
@@ -38,6 +42,21 @@ expect 2 "unknown option '-x'" -- "$PF" params -qx
 expect 2 "ambiguous option '--s' (--set, --save, --si)" -- "$PF" params --s x
 expect 2 "option '--closed-loop' takes no value (got '--clo=1')" -- "$PF" simulate --input in.csv --output q.csv --clo=1
 [ -e q.csv ] && fail "an option error wrote q.csv"
+
+# --- demo: all or nothing
+cp -r "$SRC/datasets" data && echo garbage >data/synthetic/steps_noisy.csv
+mkdir -p o/simulate_steps && echo "old report" >o/simulate_steps/report.md && echo "old index" >o/README.md
+(find o -print; cat o/README.md o/simulate_steps/report.md) >o.before
+expect 1 "part 'Identification on synthetic recorded runs' failed (exit 1): the demo stopped and changed nothing under o/" -- \
+  "$PF" demo --quick --data data --out o
+grep -q "data/synthetic/steps_noisy.csv:1: missing column" err.txt || fail "demo: the part's own error is not shown: $(head -c 300 err.txt)"
+grep -q "running pamfinger simulate" err.txt || fail "demo: the simulate parts did not run first"
+grep -q "running pamfinger design" err.txt && fail "demo: a part ran after the failed one"
+(find o -print; cat o/README.md o/simulate_steps/report.md) >o.after
+cmp -s o.before o.after || fail "demo: a failed demo changed o/: $(diff o.before o.after | head -5)"
+expect 1 "failed (exit 1)" -- "$PF" demo --quick --data data --out newo
+[ -e newo ] && fail "demo: a failed demo left its new output directory: $(find newo | head -3)"
+no_temps "a failed demo"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
 echo "all ux CLI checks passed"
