@@ -15,15 +15,20 @@
 
 enum { CLI_OK = 0, CLI_FAIL = 1, CLI_USAGE = 2 };
 
+typedef struct pf_outset pf_outset;
+
 /* Verbosity and progress settings of one invocation. */
 typedef struct cli_ctx {
-  const char *cmd; /* "simulate", ... for messages */
-  int quiet;       /* --quiet: only errors */
-  int verbose;     /* --verbose: extra detail */
-  int tty;         /* stderr is a terminal and not quiet: show progress */
+  const char *cmd;  /* "simulate", ... for messages */
+  int quiet;        /* --quiet: only errors */
+  int verbose;      /* --verbose: extra detail */
+  int tty;          /* stderr is a terminal and not quiet: show progress */
+  pf_outset *outer; /* NULL, or the output set of a caller (demo) that the outputs join */
 } cli_ctx;
 
-void cli_init(cli_ctx *c, const char *cmd);
+/* outer: NULL for a command of its own; else the caller's output set (see
+ * cli_outputs_begin). */
+void cli_init(cli_ctx *c, const char *cmd, pf_outset *outer);
 /* "pamfinger CMD: error: ..." on stderr; returns CLI_FAIL. */
 int cli_error(const cli_ctx *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* Usage error: message plus "try 'pamfinger CMD --help'"; returns CLI_USAGE. */
@@ -121,6 +126,15 @@ int cli_sensitivity_demo(const cli_ctx *c, struct pf_report *r, int level, const
 
 /* ---------------------------------------------------------------- strict option values */
 
+/* getopt_long of every subcommand runs with opterr = 0 and a short-option string that
+ * starts with ':' (CLI_GETOPT_SHORT "qvh"), so that it returns ':' for an option missing
+ * its value and '?' for an unknown one; cli_option_error turns ch into the one usage
+ * error naming the option: "option '--save' needs a value", "unknown option '--bogus'",
+ * "ambiguous option '--s' (--set, --save, --si)", "option '--si' takes no value". */
+#define CLI_GETOPT_SHORT ":"
+struct option;
+int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts);
+
 /* Flags of cli_parse_double: the bound itself is excluded. */
 enum { CLI_OPEN_LO = 1, CLI_OPEN_HI = 2 };
 /* Whole number in [lo, hi] (decimal, no trailing text, no overflow) into *out. Returns
@@ -147,7 +161,8 @@ int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double l
 
 /* SIGINT/SIGTERM: the first one sets a flag (the signal number) that progress callbacks
  * turn into a cancellation and cli_outputs_end into an abort and exit 128+signal; a
- * second one terminates at once (default action). Installed by main. */
+ * second one terminates at once (default action). SIGXFSZ is ignored, so that a write
+ * over the file-size limit fails (EFBIG) and the run cleans up. Installed by main. */
 void cli_signals_install(void);
 /* The signal received so far, 0 if none. */
 int cli_interrupted(void);
@@ -159,7 +174,9 @@ int cli_sim_cancel(double t_s, void *user);
 
 /* Output transaction of one invocation (status/pf_file.h). Each helper prints its own
  * error naming the option (exit 1: the output cannot be written, or is an input); they
- * return NULL / CLI_FAIL on failure. */
+ * return NULL / CLI_FAIL on failure. With c->outer (a subcommand run by the demo) the
+ * outputs join that set instead: cli_outputs_begin returns it and cli_outputs_end leaves
+ * it to its owner, who commits or aborts all parts together. */
 pf_outset *cli_outputs_begin(const cli_ctx *c);
 /* Registers an input so that no output may be the same file. */
 int cli_outputs_input(const cli_ctx *c, pf_outset *os, const char *opt, const char *path);
@@ -168,18 +185,20 @@ const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, c
 /* Staging directory for the output directory `dir`, or NULL. */
 const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, const char *dir);
 /* Commits (rc == CLI_OK and no signal) or aborts, destroys os; returns the exit code
- * (rc, CLI_FAIL if the commit failed, 128+signal if interrupted). */
+ * (rc, CLI_FAIL if the commit failed, 128+signal if interrupted). os == c->outer: only
+ * the exit code (the owner of the set ends it). */
 int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc);
 
-/* Subcommands (cli/cmd_*.c). Each parses its own options and has --help. */
-int cmd_simulate(int argc, char **argv);
-int cmd_params(int argc, char **argv);
-int cmd_demo(int argc, char **argv);
-int cmd_identify(int argc, char **argv);
-int cmd_design(int argc, char **argv);
-int cmd_synthesize(int argc, char **argv);
+/* Subcommands (cli/cmd_*.c). Each parses its own options and has --help. outer: NULL
+ * (main), or the demo's output set that the subcommand's outputs join (cli_init). */
+int cmd_simulate(int argc, char **argv, pf_outset *outer);
+int cmd_params(int argc, char **argv, pf_outset *outer);
+int cmd_demo(int argc, char **argv, pf_outset *outer);
+int cmd_identify(int argc, char **argv, pf_outset *outer);
+int cmd_design(int argc, char **argv, pf_outset *outer);
+int cmd_synthesize(int argc, char **argv, pf_outset *outer);
 /* `synthesize path` (cmd_synth_path.c); argv[0] is "path". */
 int cli_synth_path(cli_ctx *c, int argc, char **argv);
-int cmd_sensitivity(int argc, char **argv);
+int cmd_sensitivity(int argc, char **argv, pf_outset *outer);
 
 #endif

@@ -6,6 +6,7 @@
 #include "pf_clock.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -16,9 +17,10 @@
 #include <time.h>
 #include <unistd.h>
 
-void cli_init(cli_ctx *c, const char *cmd) {
+void cli_init(cli_ctx *c, const char *cmd, pf_outset *outer) {
   memset(c, 0, sizeof *c);
   c->cmd = cmd;
+  c->outer = outer;
   c->tty = isatty(fileno(stderr));
 }
 
@@ -335,6 +337,35 @@ int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double l
   return CLI_OK;
 }
 
+/* ---------------------------------------------------------------- getopt errors */
+
+int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts) {
+  if (optopt && !(optind > 1 && optind <= argc && !strncmp(argv[optind - 1], "--", 2)))
+    return ch == ':' ? cli_usage_error(c, "option '-%c' needs a value", optopt)
+                     : cli_usage_error(c, "unknown option '-%c'", optopt);
+  const char *arg = optind > 1 && optind <= argc ? argv[optind - 1] : "?";
+  const char *eq = strchr(arg, '=');
+  const int len = eq ? (int)(eq - arg) : (int)strlen(arg);
+  if (ch == ':') return cli_usage_error(c, "option '%.*s' needs a value", len, arg);
+  const char *name = arg + 2;
+  const int nlen = len - 2;
+  char list[512] = "";
+  int n = 0;
+  const struct option *match = NULL; /* an exact name, else the one prefix match */
+  for (const struct option *o = opts; nlen > 0 && o->name; o++) {
+    if (strncmp(o->name, name, (size_t)nlen)) continue;
+    if ((int)strlen(o->name) == nlen) { match = o; n = 1; break; }
+    const size_t used = strlen(list);
+    snprintf(list + used, sizeof list - used, "%s--%s", n ? ", " : "", o->name);
+    match = o;
+    n++;
+  }
+  if (n > 1) return cli_usage_error(c, "ambiguous option '%.*s' (%s)", len, arg, list);
+  if (n == 1 && eq && match->has_arg == no_argument)
+    return cli_usage_error(c, "option '--%s' takes no value (got '%s')", match->name, arg);
+  return cli_usage_error(c, "unknown option '%.*s'", len, arg);
+}
+
 /* ---------------------------------------------------------------- signals */
 
 static volatile sig_atomic_t g_signal; /* the one process-wide flag: set by the handler only */
@@ -349,6 +380,11 @@ void cli_signals_install(void) {
   sa.sa_flags = SA_RESETHAND;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
+  /* over a file-size limit (ulimit -f) write() fails with EFBIG instead of the process
+   * being killed by SIGXFSZ: the run then fails like on a full disk, temp files removed */
+  sa.sa_handler = SIG_IGN;
+  sa.sa_flags = 0;
+  sigaction(SIGXFSZ, &sa, NULL);
 }
 
 int cli_interrupted(void) { return (int)g_signal; }
@@ -364,6 +400,7 @@ int cli_sim_cancel(double t_s, void *user) {
 /* ---------------------------------------------------------------- outputs */
 
 pf_outset *cli_outputs_begin(const cli_ctx *c) {
+  if (c->outer) return c->outer;
   pf_error err;
   pf_outset *os = pf_outset_create(&err);
   if (!os) cli_error(c, "%s", err.msg);
@@ -397,6 +434,7 @@ const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, co
 }
 
 int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc) {
+  if (os && os == c->outer) return cli_exit_code(rc); /* its owner commits or aborts */
   if (cli_interrupted()) {
     const int sig = cli_interrupted();
     cli_error(c, "interrupted by %s: stopped, no output written, temporary files removed",

@@ -240,7 +240,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
       {"columns", required_argument, 0, 'M'},  {0, 0, 0, 0}};
   int ch;
   optind = 1;
-  while ((ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  opterr = 0;
+  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     int st = CLI_OK;
     switch (ch) {
     case 'p': a->pfile = optarg; break;
@@ -269,7 +270,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
     case 'q': c->quiet = 1; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(); *help_shown = 1; return CLI_OK;
-    default: return cli_usage_error(c, "unknown option");
+    default: return cli_option_error(c, ch, argc, argv, opts);
     }
     if (st != CLI_OK) return CLI_USAGE;
   }
@@ -428,9 +429,9 @@ static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_
   return rc;
 }
 
-int cmd_identify(int argc, char **argv) {
+int cmd_identify(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "identify");
+  cli_init(&c, "identify", outer);
   static id_args a;
   memset(&a, 0, sizeof a);
   a.min_fit = 10.0;

@@ -45,7 +45,10 @@ static void help(int all) {
       "is maximised. It writes LINKAGE.ini and the mapped input (MAPPED.csv, default\n"
       "LINKAGE_input.csv) so that `pamfinger simulate --params LINKAGE.ini --input MAPPED.csv`\n"
       "reproduces that check. With no feasible design it writes the least violating one,\n"
-      "marked INFEASIBLE, with the single relaxation that makes one feasible, and exits 1.\n\n"
+      "marked INFEASIBLE, with the single relaxation that makes one feasible, and exits 1.\n"
+      "evaluate computes the same margins for an existing design; an infeasible one (an\n"
+      "enforced margin < 0) has its printout, summary (feasible,0) and report written and\n"
+      "exits 1, naming the worst violated constraint: exit 0 means the design does its job.\n\n"
       "finger/evaluate options (see docs/synthesis.md):\n"
       "  --finger P,M,D        phalanx lengths in mm (proximal, middle, distal incl. pulp)\n"
       "  --finger-set F:ROW    a row of datasets/fingers.csv, e.g. datasets/fingers.csv:index_p95\n"
@@ -329,7 +332,8 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
   const double inf = HUGE_VAL;
   int ch, r = CLI_OK;
   optind = 1;
-  while (r == CLI_OK && (ch = getopt_long(argc, argv, "qvh", opts, NULL)) != -1) {
+  opterr = 0;
+  while (r == CLI_OK && (ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
     case 'f': a->fspec = optarg; break;
     case 'F': a->fset = optarg; break;
@@ -379,7 +383,7 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
     case 'q': c->quiet = 1; c->tty = 0; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(0); return -1;
-    default: r = cli_usage_error(c, "unknown option"); break;
+    default: r = cli_option_error(c, ch, argc, argv, opts); break;
     }
   }
   if (r == CLI_OK && optind < argc) r = cli_usage_error(c, "unexpected argument '%s'", argv[optind]);
@@ -496,18 +500,22 @@ static int run_evaluate(cli_ctx *c, const syn_args *a, const pf_syn_problem *pr,
     snprintf(title, sizeof title, "Evaluation of %s for finger %s", a->base, label);
     if (pf_syn_write_report(rep_st, pr, bp, NULL, title, label, NULL, &err)) { cli_error(c, "%s", err.msg); goto done; }
   }
-  if (!ev.feasible)
-    cli_warn(c, "the design violates constraint '%s' (margin %.4g %s)%s", pf_syn_con_name(ev.worst),
-             ev.margin[ev.worst] / pf_syn_con_scale(ev.worst), pf_syn_con_unit(ev.worst),
-             ev.nassembled == 0 ? "; it does not assemble anywhere in its working range, so "
-                                  "nothing that needs a pose was computed (n/a)"
-             : ev.nassembled < ev.n ? "; it assembles only at part of its working range: "
-                                      "figures cover that part, the tracking prediction is n/a"
-                                    : "");
-  rc = CLI_OK;
-done:
-  rc = cli_outputs_end(c, os, rc);
+  /* an infeasible design is a failed check, as an unconverged fit is for identify: its
+   * margins (summary, report) are the answer and are kept, but the exit status is 1 */
+  rc = cli_outputs_end(c, os, CLI_OK);
+  os = NULL;
   if (rc == CLI_OK && a->rep) cli_info(c, "wrote %s/report.md", a->rep);
+  if (rc == CLI_OK && !ev.feasible)
+    rc = cli_error(c, "the design is INFEASIBLE: it violates constraint '%s' (margin %.4g %s)%s",
+                   pf_syn_con_name(ev.worst), ev.margin[ev.worst] / pf_syn_con_scale(ev.worst),
+                   pf_syn_con_unit(ev.worst),
+                   ev.nassembled == 0 ? "; it does not assemble anywhere in its working range, so "
+                                        "nothing that needs a pose was computed (n/a)"
+                   : ev.nassembled < ev.n ? "; it assembles only at part of its working range: "
+                                            "figures cover that part, the tracking prediction is n/a"
+                                          : "");
+done:
+  if (os) rc = cli_outputs_end(c, os, rc);
   return rc;
 }
 
@@ -619,9 +627,9 @@ done:
   return rc;
 }
 
-int cmd_synthesize(int argc, char **argv) {
+int cmd_synthesize(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
-  cli_init(&c, "synthesize");
+  cli_init(&c, "synthesize", outer);
   if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
     help(1);
     return argc < 2 ? CLI_USAGE : CLI_OK;

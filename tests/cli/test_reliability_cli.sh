@@ -12,11 +12,6 @@ SRC=$2
 . "$(dirname "$0")/lib.sh"
 rm -rf ./* 2>/dev/null
 cp "$SRC/datasets/steps.csv" in.csv
-no_temps() { # no temp file anywhere below .
-  local t
-  t=$(find . -name '*.tmp.*' | head -3)
-  [ -z "$t" ] || fail "temp files left after $1: $t"
-}
 same() { cmp -s "$1" "$2" || fail "$1 changed ($3)"; }
 
 # --- an output that is an input (compared as files, not strings) is refused
@@ -118,7 +113,8 @@ expect 2 "--generations '99999999999'" -- "$PF" synthesize finger --finger 40,25
 # --finger-set through the libcsv table reader: BOM and a 2000-character comment are fine,
 # a duplicated column, a duplicated row and a directory are errors
 printf '\xef\xbb\xbfname,proximal_mm,middle_mm,distal_mm\n# %02000d\nidx,40,25,"20"\n' 0 >fs1.csv
-"$PF" synthesize evaluate --params p.ini --finger-set fs1.csv:idx >out.txt 2>err.txt || fail "finger-set with BOM/long comment: $(cat err.txt)"
+# (read: the paper's linkage on this finger is evaluated, and is infeasible: exit 1)
+expect 1 "the design is INFEASIBLE" -- "$PF" synthesize evaluate --params p.ini --finger-set fs1.csv:idx
 grep -q "idx (40.00/25.00/20.00 mm)" out.txt || fail "finger-set values: $(head -3 out.txt)"
 printf 'name,proximal_mm,middle_mm,distal_mm,middle_mm\nidx,40,25,20,30\n' >fs2.csv
 expect 1 "fs2.csv:1:5: column 'middle_mm' appears twice (also column 3)" -- "$PF" synthesize evaluate --params p.ini --finger-set fs2.csv:idx
