@@ -96,6 +96,7 @@ struct pf_sim {
   struct pf_linkage_params geo_key; /* linkage the cache was computed with */
   double geo_kF_max, geo_l5_lo, geo_l5_hi; /* max |kF| and the l5 range over the samples */
   double geo_alo, geo_ahi;          /* the assemblable a1 range of the cached linkage, rad */
+  size_t geo_outside;               /* first sample outside [alpha_min, alpha_max], n if none */
   pf_samp *samp;                    /* per-sample output cache */
   int samp_valid;                   /* 0 after any change of the geometry cache */
   struct pf_muscle_params samp_km;  /* its key */
@@ -183,17 +184,21 @@ int pf__kin_deriv(const pf_model *m, double a1, pf_kin *d);
 
 /* Segment index i with t[i] <= t <= t[i+1], starting from the cached one. */
 static inline size_t pf__find_seg(pf_sim *s, double t) {
+  const double *T = s->t;
+  const size_t last = s->n - 2; /* the last segment (n >= 2) */
   size_t i = s->seg;
-  while (i + 2 < s->n && t > s->t[i + 1]) i++;
-  while (i > 0 && t < s->t[i]) i--;
+  while (i < last && t > T[i + 1]) i++;
+  while (i > 0 && t < T[i]) i--;
   s->seg = i;
   return i;
 }
 
-/* a1(t) and da1/dt; t is clamped to the sampled interval (never extrapolate). */
+/* a1(t) and da1/dt; t is clamped to the sampled interval (never extrapolate; written so
+ * that each clamp is one max or min instruction, a NaN t stays NaN). */
 static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate) {
-  if (t <= s->t[0]) t = s->t[0];
-  if (t >= s->t[s->n - 1]) t = s->t[s->n - 1];
+  const double t0 = s->t[0], tn = s->t[s->n - 1];
+  t = t < t0 ? t0 : t;
+  t = t > tn ? tn : t;
   const size_t i = pf__find_seg(s, t);
   const double dx = t - s->t[i];
   if (interp == PF_INTERP_LINEAR) {

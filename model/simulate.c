@@ -168,14 +168,17 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
-/* The cubic Hermite of dense() for the NY state components (the same numbers). */
-static inline void hermite_state(double th, double h, const double *restrict y0,
-                                 const double *restrict y1, const double *restrict f0,
-                                 const double *restrict f1, double *restrict out) {
+/* The cubic Hermite of dense() for the NY state components (the same numbers); all = 0
+ * skips q1 (out[1] is left unset), which no output reads. */
+static inline __attribute__((always_inline)) void hermite_state(double th, double h, const double *restrict y0,
+                                                                const double *restrict y1, const double *restrict f0,
+                                                                const double *restrict f1, int all,
+                                                                double *restrict out) {
   const double t2 = th * th, t3 = t2 * th;
   const double h00 = 2 * t3 - 3 * t2 + 1, h10 = (t3 - 2 * t2 + th) * h, h01 = -2 * t3 + 3 * t2,
                h11 = (t3 - t2) * h;
-  for (int i = 0; i < NY; i++) out[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i];
+  for (int i = 0; i < NY; i++)
+    if (all || i != 1) out[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i];
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -184,8 +187,14 @@ static inline void hermite_state(double th, double h, const double *restrict y0,
  * that already ends at a kink, needs no retry. Bands: N, rad, V, V, Pa, Pa, ratio. */
 static double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
+  double pmin = 0.0; /* most steps change no sign: one branch-free test of the products */
+  for (int k = 0; k < NG; k++) {
+    const double pk = g0[k] * g1[k];
+    pmin = pk < pmin ? pk : pmin;
+  }
+  if (!(pmin < 0.0)) return 2.0;
   double th = 2.0;
-  for (int k = 0; k < NG; k++) /* the product first: most steps change no sign */
+  for (int k = 0; k < NG; k++)
     if (g0[k] * g1[k] < 0.0 && fabs(g0[k]) > band[k] && fabs(g1[k]) > band[k]) {
       const double f = g0[k] / (g0[k] - g1[k]);
       th = fmin(th, f > 0.0 ? f : 0.0);
@@ -486,12 +495,16 @@ void pf_sim_set_cancel(pf_sim *s, pf_sim_cancel_fn cancel, void *user) {
 const pf_trace *pf_sim_trace(const pf_sim *s) { return s ? &s->tr : NULL; }
 const pf_sim_stats *pf_sim_get_stats(const pf_sim *s) { return s ? &s->st : NULL; }
 
-/* After the geometry cache was filled: how the right-hand side evaluates each of its
- * segments, the trace columns of the input and the geometry (time, alpha1, l5, angles;
- * written here once, not per run), and the output cache, which depends on it, is stale. */
+/* After the geometry cache was filled for the linkage s->geo_key: how the right-hand side
+ * evaluates each of its segments, the trace columns of the input and the geometry (time,
+ * alpha1, l5, angles; written here once, not per run), the first sample outside the
+ * working range (part of the key), and the output cache, which depends on it, is stale. */
 static void geo_segments(pf_sim *s) {
   pf_trace *tr = &s->tr;
+  const double lo = s->geo_key.alpha_min - 1e-12, hi = s->geo_key.alpha_max + 1e-12;
+  s->geo_outside = s->n;
   for (size_t i = 0; i < s->n; i++) {
+    if (s->geo_outside == s->n && (s->a1[i] < lo || s->a1[i] > hi)) s->geo_outside = i;
     const pf_geo *g = &s->geo[i];
     tr->time_s[i] = s->t[i];
     tr->alpha1_rad[i] = s->a1[i];
@@ -556,8 +569,8 @@ static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
       g->dth1 = dk.theta1; g->dth2 = dk.theta2; g->dbeta = dk.beta;
     }
   }
-  geo_segments(s);
   memcpy(&s->geo_key, &p->linkage, sizeof s->geo_key);
+  geo_segments(s);
   s->geo_valid = 1;
   return PF_OK;
 }
@@ -587,8 +600,8 @@ pf_status pf_sim_set_input_near(pf_sim *s, const pf_sim *ref, const double *a1, 
     s->geo_l5_lo = i ? fmin(s->geo_l5_lo, g->l5) : g->l5;
     s->geo_l5_hi = i ? fmax(s->geo_l5_hi, g->l5) : g->l5;
   }
-  geo_segments(s);
   s->geo_key = ref->geo_key;
+  geo_segments(s);
   s->geo_alo = ref->geo_alo;
   s->geo_ahi = ref->geo_ahi;
   s->geo_valid = 1;
@@ -678,7 +691,6 @@ typedef struct rk_run {
 /* Checks and resets for a run: geometry cache, working-range warning, the models of the
  * geometric sensitivity directions. */
 static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
-  const pf_params *p = &m->p;
   s->tr.n = 0;
   s->sens_valid = 0;
   memset(&s->st, 0, sizeof s->st);
@@ -687,12 +699,10 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
   fill_samp(m, s);
-  for (size_t i = 0; i < s->n; i++)
-    if (s->a1[i] < p->linkage.alpha_min - 1e-12 || s->a1[i] > p->linkage.alpha_max + 1e-12) {
-      s->st.first_outside_t = s->t[i];
-      s->st.outside_a1 = s->a1[i];
-      break;
-    }
+  if (s->geo_outside < s->n) {
+    s->st.first_outside_t = s->t[s->geo_outside];
+    s->st.outside_a1 = s->a1[s->geo_outside];
+  }
   if (s->ngeo) prepare_geo_models(m, s);
   return PF_OK;
 }
@@ -829,8 +839,10 @@ static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
       memcpy(R->yo, R->y1, sizeof R->yo);
       if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
     } else {
-      if (tb == &BS32) /* the state: fixed length, no aliasing (the hot path) */
-        hermite_state(th, R->h, R->y, R->y1, R->K[0], R->K[3], R->yo);
+      if (tb == &BS32 && !nS) /* the state: fixed length, no aliasing (the hot path) */
+        hermite_state(th, R->h, R->y, R->y1, R->K[0], R->K[3], 0, R->yo);
+      else if (tb == &BS32)
+        hermite_state(th, R->h, R->y, R->y1, R->K[0], R->K[3], 1, R->yo);
       else
         dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
       if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
