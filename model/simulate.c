@@ -168,17 +168,29 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
-/* The cubic Hermite of dense() for the NY state components (the same numbers); all = 0
- * skips q1 (out[1] is left unset), which no output reads. */
-static inline __attribute__((always_inline)) void hermite_state(double th, double h, const double *restrict y0,
-                                                                const double *restrict y1, const double *restrict f0,
-                                                                const double *restrict f1, int all,
+/* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
+ * out_i = y0_i + th (c[0]_i + th (c[1]_i + th c[2]_i)) (the interpolant of dense(), in
+ * the form that costs least per sample: the coefficients once per step). */
+static inline __attribute__((always_inline)) void hermite_coeffs(double h, const double *restrict y0,
+                                                                 const double *restrict y1,
+                                                                 const double *restrict f0,
+                                                                 const double *restrict f1,
+                                                                 double c[3][NY]) {
+  for (int i = 0; i < NY; i++) {
+    const double d = y1[i] - y0[i], hf0 = h * f0[i], hf1 = h * f1[i];
+    c[0][i] = hf0;
+    c[1][i] = 3 * d - 2 * hf0 - hf1;
+    c[2][i] = hf0 + hf1 - 2 * d;
+  }
+}
+
+/* The state at th from hermite_coeffs; all = 0 skips q1 (out[1] is left unset), which no
+ * output reads. */
+static inline __attribute__((always_inline)) void hermite_state(double th, const double *restrict y0,
+                                                                const double c[3][NY], int all,
                                                                 double *restrict out) {
-  const double t2 = th * th, t3 = t2 * th;
-  const double h00 = 2 * t3 - 3 * t2 + 1, h10 = (t3 - 2 * t2 + th) * h, h01 = -2 * t3 + 3 * t2,
-               h11 = (t3 - t2) * h;
   for (int i = 0; i < NY; i++)
-    if (all || i != 1) out[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i];
+    if (all || i != 1) out[i] = y0[i] + th * (c[0][i] + th * (c[1][i] + th * c[2][i]));
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -833,26 +845,30 @@ static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
   const double tn = R->t + R->h, tlim = tn + 1e-12 * fabs(tn);
   const int nS = R->nS;
   size_t k = *next;
-  for (; k < s->n && s->t[k] <= tlim; k++) {
-    const double th = (s->t[k] - R->t) / R->h;
-    if (th >= 1.0) {
-      memcpy(R->yo, R->y1, sizeof R->yo);
-      if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
-    } else {
-      if (tb == &BS32 && !nS) /* the state: fixed length, no aliasing (the hot path) */
-        hermite_state(th, R->h, R->y, R->y1, R->K[0], R->K[3], 0, R->yo);
-      else if (tb == &BS32)
-        hermite_state(th, R->h, R->y, R->y1, R->K[0], R->K[3], 1, R->yo);
-      else
-        dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
-      if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
-    }
-    const int st = nS ? store(c, k, R->yo, R->So, err)
-                      : (store_out(c, k, R->yo) == PF_OK ? PF_OK : fail_msg(c, err));
-    if (st != PF_OK) {
-      *next = k;
-      return st;
-    }
+  if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
+    double hc[3][NY]; /* the state's Hermite (used for BS32) */
+    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], hc);
+    do {
+      const double th = (s->t[k] - R->t) / R->h;
+      if (th >= 1.0) {
+        memcpy(R->yo, R->y1, sizeof R->yo);
+        if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
+      } else {
+        if (tb == &BS32 && !nS) /* the state: fixed length, no aliasing (the hot path) */
+          hermite_state(th, R->y, (const double(*)[NY])hc, 0, R->yo);
+        else if (tb == &BS32)
+          hermite_state(th, R->y, (const double(*)[NY])hc, 1, R->yo);
+        else
+          dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
+        if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
+      }
+      const int st = nS ? store(c, k, R->yo, R->So, err)
+                        : (store_out(c, k, R->yo) == PF_OK ? PF_OK : fail_msg(c, err));
+      if (st != PF_OK) {
+        *next = k;
+        return st;
+      }
+    } while (++k < s->n && s->t[k] <= tlim);
   }
   *next = k;
   /* one test for the common case: a sum of finite states is finite (they are far from
