@@ -4,7 +4,7 @@
  * scenario or not, the advised relaxation when infeasible), the placement, dimensions
  * like the paper's Table 1 with the variables that sit on a bound, what the device does
  * (sweep, force ratio, loop gain, tendon travel, peak force, force direction, posture),
- * the constraint margins, a drawing of the linkage at five alpha_1 over the implied
+ * the constraint margins, a drawing of the linkage at three alpha_1 over the implied
  * finger posture with the workspace boundary and the hand half-plane, curves over the
  * working range, and the verifying closed-loop simulation of the mapped reference
  * scenario (F and F_ref against time and against alpha_1). Assumes one thread (PLplot,
@@ -190,11 +190,11 @@ static void add_margins(pf_report *r, const pf_syn_problem *prob, const pf_syn_e
 }
 
 /* The drawing: W, P's path, the hand half-plane, the linkage and the implied finger at
- * five positions. */
+ * three positions. */
 static void add_drawing(pf_report *r, const pf_syn_problem *prob, const pf_params *p,
                         const pf_syn_sample *s) {
   const pf_finger *f = &prob->finger;
-  static double bnd[8 * 64], bx[4 * 64], by[4 * 64], px[NS], py[NS], tx[64], ty[64];
+  double bnd[8 * 64], bx[4 * 64], by[4 * 64], px[NS], py[NS], tx[64], ty[64];
   pf_finger_boundary(f, 64, bnd, NULL);
   for (int i = 0; i < 4 * 64; i++) { bx[i] = bnd[2 * i] * 1e3; by[i] = bnd[2 * i + 1] * 1e3; }
   for (int i = 0; i < NS; i++) { px[i] = s[i].ok ? s[i].P[0] * 1e3 : NAN; py[i] = s[i].ok ? s[i].P[1] * 1e3 : NAN; }
@@ -206,7 +206,7 @@ static void add_drawing(pf_report *r, const pf_syn_problem *prob, const pf_param
   }
   /* three poses (both ends and the middle of the range): more overlap into a tangle */
   enum { NPOS = 3 };
-  static double lx[NPOS][8], ly[NPOS][8], fx[NPOS][4], fy[NPOS][4];
+  double lx[NPOS][8], ly[NPOS][8], fx[NPOS][4], fy[NPOS][4];
   pf_polyline pl[4 + 2 * NPOS];
   int npl = 0;
   pl[npl++] = (pf_polyline){"workspace W", 4 * 64, bx, by, 8, 1.0, 1};
@@ -259,7 +259,11 @@ static void add_drawing(pf_report *r, const pf_syn_problem *prob, const pf_param
     mk[nmk++] = (pf_marker){0.75 * A[0], 0.75 * A[1], PF_MARK_TEXT, "l4", 11};
     mk[nmk++] = (pf_marker){O2[0] + 0.75 * (B[0] - O2[0]), O2[1] + 0.75 * (B[1] - O2[1]), PF_MARK_TEXT, "l1", 11};
     mk[nmk++] = (pf_marker){(A[0] + B[0]) / 2, (A[1] + B[1]) / 2, PF_MARK_TEXT, "l2", 11};
-    mk[nmk++] = (pf_marker){(B[0] + P[0]) / 2, (B[1] + P[1]) / 2, PF_MARK_TEXT, "d2", 11};
+    /* d2 is the stretch from the foot of A (l2 from B) to P: its middle, not the middle of
+     * B-P, which is A itself when h2 ~ 0 and l2 ~ d2 (the names then covered the hinge) */
+    const double fr = (p->linkage.l2 + 0.5 * p->linkage.d2) / (p->linkage.l2 + p->linkage.d2);
+    if (isfinite(fr))
+      mk[nmk++] = (pf_marker){B[0] + fr * (P[0] - B[0]), B[1] + fr * (P[1] - B[1]), PF_MARK_TEXT, "d2", 11};
   }
   pf_plot_spec sp;
   pf_plot_spec_init(&sp, "linkage");
@@ -290,7 +294,7 @@ static void add_drawing(pf_report *r, const pf_syn_problem *prob, const pf_param
 }
 
 static void add_curves(pf_report *r, const pf_syn_sample *s) {
-  static double ax[NS], y[7][NS];
+  double ax[NS], y[7][NS];
   for (int i = 0; i < NS; i++) {
     ax[i] = s[i].a1 / PF_RAD_PER_DEG;
     double v[7] = {s[i].mu / PF_RAD_PER_DEG, s[i].l5 * 1e3, s[i].kF, s[i].gain, s[i].Fmax, s[i].dir / PF_RAD_PER_DEG,

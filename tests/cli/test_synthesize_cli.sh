@@ -48,6 +48,25 @@ for lab in '&#x6c;&#x34;' '&#x6c;&#x31;' '&#x6c;&#x32;' '&#x64;&#x32;'; do
   tr -d '\n' <rep/linkage.svg | grep -q ">$lab</tspan>" || fail "linkage drawing lacks the link label $lab"
 done
 grep -q "rocker l4 turns about O" rep/report.md || fail "report does not say which link is which"
+# no link name covers a hinge: every name is at least 10 px (a glyph) from every dot; a
+# design with h2 ~ 0 and l2 ~ d2 (A mid-way between B and P) put d2 on A
+label_gap() { # SVG: the smallest distance (px) from a link name (l1 l2 l4 d2) to a hinge dot
+  tr -d '\n' <"$1" | grep -oE 'matrix\([^)]*\)"[^>]*>(<tspan[^>]*>[^<]*</tspan>)+' |
+    sed -E 's/^matrix\(([^ ]+ ){4}([^ ]+) ([^)]+)\)"[^>]*>/\2 \3 /; s/<tspan[^>]*>//g; s/<\/tspan>//g' |
+    awk '$3 == "&#x25cf;" { dx[++nd] = $1; dy[nd] = $2 }
+         $3 ~ /^&#x(6c|64);&#x3[124];$/ { lx[++nl] = $1; ly[nl] = $2 }
+         END { m = 1e9; for (i = 1; i <= nl; i++) for (j = 1; j <= nd; j++) {
+                 d = sqrt((lx[i] - dx[j]) ^ 2 + (ly[i] - dy[j]) ^ 2); if (d < m) m = d }
+               print (nl == 4 && nd >= 5) ? m : -1 }'
+}
+"$PF" synthesize evaluate --params "$SRC/datasets/table1.ini" --finger-set "$SRC/datasets/fingers.csv:index_p95" \
+  --set linkage.l1=54.04mm --set linkage.l2=30.98mm --set linkage.d2=25.80mm --set linkage.h2=0.0757mm \
+  --set linkage.l4=70.73mm --set linkage.l5max=120.34mm --set linkage.h0=33.17mm --set linkage.hx1=49.87mm \
+  --set linkage.alpha_min=12.43deg --set linkage.alpha_max=71.07deg --report lrep -q 2>/dev/null
+for svg in rep/linkage.svg lrep/linkage.svg; do
+  g=$(label_gap "$svg")
+  awk -v g="$g" 'BEGIN { exit !(g >= 10) }' || fail "$svg: a link name is $g px from a hinge dot (or labels missing)"
+done
 # from synthesis to simulation in one step: the same RMSE
 "$PF" simulate --params L.ini --input L_input.csv --output sim.csv > simout.txt || fail "simulate rejected L.ini + L_input.csv"
 rs=$(awk '$1 ~ /^rmse(_e)?_N$/ { print $2 }' simout.txt); rt=$(val rmse_simulated s.csv); rg=$(val rmse_target s.csv)
