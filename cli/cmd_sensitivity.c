@@ -56,7 +56,7 @@ static void help(void) {
       "                    to take more than S seconds (default 600);  --force: no limits\n"
       "  --set K=V         override a parameter (repeatable);  -q quiet;  -v verbose;  -h help\n\n"
       "Runs that cannot be simulated are recorded with their reason and excluded (exit 0);\n"
-      "exit 1 if no run could be simulated, 2 for usage errors.\n");
+      "exit 1 if no run could be simulated besides the nominal point, 2 for usage errors.\n");
 }
 
 /* Parses KEY=LO:HI[:N] into sp; usage error messages printed. */
@@ -323,8 +323,11 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_progress_end(&prog);
   if (rs == PF_ERR_CANCELLED && cli_interrupted()) goto done; /* exit 128 + signal, no output */
   if (rs != PF_OK) { cli_error(&c, "%s", err.msg); goto done; }
-  if (st->nfailed == st->nrun) {
-    cli_error(&c, "none of the %zu runs could be simulated; first reason: %s", st->nrun, st->msg[0]);
+  /* the nominal point (row 0) alone is no study: every varied run failed */
+  if (st->nfailed + (st->nrun > 1 && st->status[0] == PF_OK) == st->nrun) {
+    const int nom = st->nrun > 1 && st->status[0] == PF_OK;
+    cli_error(&c, "none of the %zu runs of the study could be simulated%s; first reason: %s",
+              st->nrun - (size_t)nom, nom ? " (only the nominal point ran)" : "", st->msg[nom]);
     goto done;
   }
   if (st->nfailed) {

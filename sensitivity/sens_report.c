@@ -94,6 +94,42 @@ static void grid_best_warning(const pf_study *s, char *buf, size_t len) {
 
 /* ---------------------------------------------------------------- reading */
 
+/* The reading of sweep q: only what was simulated (the range of the points that ran,
+ * not the one asked, when some failed). */
+static void sweep_reading(const pf_study *s, size_t q, char *buf, size_t len) {
+  const size_t k = s->k, m = s->m;
+  const size_t o = s->sweep_off[q], n = s->sweep_n[q];
+  double y0 = NAN, y1 = NAN, x0 = NAN, x1 = NAN, onset = NAN;
+  size_t nok = 0;
+  for (size_t u = 0; u < n; u++) {
+    const double *y = s->Y + (o + u) * m;
+    if (s->status[o + u] != PF_OK) continue;
+    const double x = s->X[(o + u) * k + q];
+    if (!nok++) { y0 = y[PF_MET_RMSE]; x0 = x; }
+    y1 = y[PF_MET_RMSE];
+    x1 = x;
+    if (!isfinite(onset) && y[PF_MET_OSC] > s->opt.osc_threshold_N) onset = x;
+  }
+  if (nok == 0) {
+    cat(buf, len, "Sweeping %s from %.4g to %.4g %s: none of its %zu points could be simulated. ",
+        pname(s, q), s->par[q].lo, s->par[q].hi, punit(s, q), n);
+    return;
+  }
+  if (nok == n)
+    cat(buf, len, "Sweeping %s from %.4g to %.4g %s moves rmse_N from %.3g to %.3g N", pname(s, q),
+        s->par[q].lo, s->par[q].hi, punit(s, q), y0, y1);
+  else if (nok == 1)
+    cat(buf, len, "Sweeping %s from %.4g to %.4g %s: only 1 of %zu points could be simulated (%.4g %s, "
+                  "rmse_N = %.3g N), so the sweep shows no trend", pname(s, q), s->par[q].lo, s->par[q].hi,
+        punit(s, q), n, x0, punit(s, q), y0);
+  else
+    cat(buf, len, "Sweeping %s from %.4g to %.4g %s: only %zu of %zu points could be simulated; from %.4g to "
+                  "%.4g %s rmse_N moves from %.3g to %.3g N", pname(s, q), s->par[q].lo, s->par[q].hi,
+        punit(s, q), nok, n, x0, x1, punit(s, q), y0, y1);
+  if (isfinite(onset)) cat(buf, len, "; the force oscillates (oscillation_index_N > %.3g N) from %.4g %s on. ", s->opt.osc_threshold_N, onset, punit(s, q));
+  else cat(buf, len, "; no oscillation %s. ", nok == n ? "in the range" : "at the simulated points");
+}
+
 void pf_study_reading(const pf_study *s, char *buf, size_t len) {
   if (!s || !buf || len == 0) return;
   const size_t k = s->k, m = s->m;
@@ -148,23 +184,8 @@ void pf_study_reading(const pf_study *s, char *buf, size_t len) {
                     "for the actual effect). ", pname(s, q), s->par[q].lo, s->par[q].hi, punit(s, q), ls->normalized);
     }
   }
-  if (s->method == PF_STUDY_SWEEP) {
-    for (size_t q = 0; q < k; q++) {
-      const size_t o = s->sweep_off[q], n = s->sweep_n[q];
-      double y0 = NAN, y1 = NAN, onset = NAN;
-      for (size_t u = 0; u < n; u++) {
-        const double *y = s->Y + (o + u) * m;
-        if (s->status[o + u] != PF_OK) continue;
-        if (!isfinite(y0)) y0 = y[PF_MET_RMSE];
-        y1 = y[PF_MET_RMSE];
-        if (!isfinite(onset) && y[PF_MET_OSC] > s->opt.osc_threshold_N) onset = s->X[(o + u) * k + q];
-      }
-      cat(buf, len, "Sweeping %s from %.4g to %.4g %s moves rmse_N from %.3g to %.3g N", pname(s, q),
-          s->par[q].lo, s->par[q].hi, punit(s, q), y0, y1);
-      if (isfinite(onset)) cat(buf, len, "; the force oscillates (oscillation_index_N > %.3g N) from %.4g %s on. ", s->opt.osc_threshold_N, onset, punit(s, q));
-      else cat(buf, len, "; no oscillation in the range. ");
-    }
-  }
+  if (s->method == PF_STUDY_SWEEP)
+    for (size_t q = 0; q < k; q++) sweep_reading(s, q, buf, len);
   if (s->method == PF_STUDY_GRID) {
     const size_t ga = s->ga, gb = s->gb;
     int any = 0;

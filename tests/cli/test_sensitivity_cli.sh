@@ -3,7 +3,8 @@
 # (unknown key with a suggestion, lo >= hi, a range leaving the admissible range, a word
 # option, malformed specs) exit 2 with a clear message; a small local study writes the CSV
 # with the exact header, one row per (metric, parameter) pair and no "nan"; a failing
-# range is recorded, not fatal; a grid writes the report; thread count does not matter.
+# range is recorded, not fatal (but a sweep of which nothing ran is exit 1, and a partial
+# one reads as partial); a grid writes the report; thread count does not matter.
 # Usage: bash test_sensitivity_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF=$1
@@ -59,6 +60,15 @@ expect 0 "could not be simulated" -- $S --method sweep --vary muscle.l0=20mm:170
 grep -q ",failed," sw1.csv || fail "no failed row in sweep CSV"
 expect 0 "" -- $S --method sweep --vary muscle.l0=20mm:170mm:4 --csv sw2.csv --threads 2 -q
 cmp -s sw1.csv sw2.csv || fail "sweep CSV differs between 1 and 2 threads"
+# the reading claims only what ran: a sweep with 1 of 3 points simulated shows no trend
+# over the range asked; a sweep whose every point fails (only the nominal ran) is exit 1
+expect 0 "could not be simulated" -- $S --method sweep --vary muscle.l_i=100mm:300mm:3
+grep -q "Sweeping muscle.l_i from 0.1 to 0.3 m: only 1 of 3 points could be simulated (0.1 m, rmse_N = " out.txt ||
+  fail "partial sweep reading: $(grep reading out.txt)"
+grep -q "moves rmse_N" out.txt && fail "partial sweep: a trend over the range asked: $(grep reading out.txt)"
+expect 1 "none of the 3 runs of the study could be simulated (only the nominal point ran); first reason: muscle.l_i = 200 mm" -- \
+  $S --method sweep --vary muscle.l_i=200mm:300mm:3 --csv never.csv
+[ -e never.csv ] && fail "a study that computed nothing wrote its CSV"
 
 # a small grid and sobol with a report
 expect 0 "" -- $S --method grid --vary controller.Kp=0.1:1:4 --vary spring.F_m0=5:20:3 --report repg -q
