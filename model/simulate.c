@@ -51,6 +51,12 @@ static const char *const state_names[NY] = {
     "valve output pressure p1", "rate of the valve output pressure dp1/dt",
     "muscle pressure p_mu", "integral of the force error", "filtered force error"};
 
+/* fmin and fmax with their NaN rule (a NaN argument gives the other one), inline: the
+ * library calls are not inlined without -ffinite-math-only, and the step control calls
+ * them several times a step. */
+static inline double min2(double a, double b) { return (a < b || b != b) ? a : b; }
+static inline double max2(double a, double b) { return (a > b || b != b) ? a : b; }
+
 /* ---------------------------------------------------------------- error scales */
 
 /* The largest dF/dP_mu over the input (N/Pa): kF times the pressure term of the muscle
@@ -209,7 +215,7 @@ static double kink_fraction(const double *g0, const double *g1) {
   for (int k = 0; k < NG; k++)
     if (g0[k] * g1[k] < 0.0 && fabs(g0[k]) > band[k] && fabs(g1[k]) > band[k]) {
       const double f = g0[k] / (g0[k] - g1[k]);
-      th = fmin(th, f > 0.0 ? f : 0.0);
+      th = min2(th, f > 0.0 ? f : 0.0);
     }
   return th;
 }
@@ -818,15 +824,10 @@ static int rk_stages(ctx *c, rk_run *R) {
 static double rk_error(const rk_run *R, const double *atol, const double *off, double rtol) {
   const rk_tab *tb = R->tb;
   double en = 0.0, E[NY];
-  if (tb == &BS32) /* the hot path: no coefficient loop */
-    for (int i = 0; i < NY; i++)
-      E[i] = BS32.e[0] * R->K[0][i] + BS32.e[1] * R->K[1][i] + BS32.e[2] * R->K[2][i] +
-             BS32.e[3] * R->K[3][i];
-  else
-    for (int i = 0; i < NY; i++) {
-      E[i] = 0.0;
-      for (int l = 0; l < tb->stages; l++) E[i] += tb->e[l] * R->K[l][i];
-    }
+  for (int i = 0; i < NY; i++) {
+    E[i] = 0.0;
+    for (int l = 0; l < tb->stages; l++) E[i] += tb->e[l] * R->K[l][i];
+  }
   for (int i = 0; i < NY; i++) {
     const double e = E[i] * R->h;
     const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
@@ -834,6 +835,45 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, d
     const double r = fabs(e) / sc;
     if (r > en) en = r;
   }
+  return en < 1e10 ? en : 1e10; /* NaN too */
+}
+
+/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
+ * each lane does the scalar operations in the same order, so the results are the same. */
+typedef double v2d __attribute__((vector_size(16)));
+typedef long long v2i __attribute__((vector_size(16)));
+static inline v2d v2_ld(const double *p) {
+  v2d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
+static inline v2d v2_abs(v2d x) {
+  const v2i m = {INT64_MAX, INT64_MAX};
+  return (v2d)((v2i)x & m);
+}
+static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+
+/* rk_error for Bogacki-Shampine (the hot path), components 0-3 in two pairs: the same
+ * numbers. */
+_Static_assert(NY == 5, "rk_error_bs32 and hermite_state are written for 5 states");
+static double rk_error_bs32(const rk_run *R, const double *atol, const double *off, double rtol) {
+  const double e0 = BS32.e[0], e1 = BS32.e[1], e2 = BS32.e[2], e3 = BS32.e[3], h = R->h;
+  v2d en2 = {0.0, 0.0};
+  for (int i = 0; i < 4; i += 2) {
+    const v2d E = e0 * v2_ld(&R->K[0][i]) + e1 * v2_ld(&R->K[1][i]) + e2 * v2_ld(&R->K[2][i]) +
+                  e3 * v2_ld(&R->K[3][i]);
+    const v2d o = v2_ld(off + i);
+    const v2d a0 = v2_abs(v2_ld(R->y + i) - o), a1 = v2_abs(v2_ld(R->y1 + i) - o);
+    const v2d sc = v2_ld(atol + i) + rtol * v2_sel(a0 > a1, a0, a1);
+    const v2d r = v2_abs(E * h) / sc;
+    en2 = v2_sel(r > en2, r, en2);
+  }
+  double en = en2[1] > en2[0] ? en2[1] : en2[0];
+  const int i = 4;
+  const double E = e0 * R->K[0][i] + e1 * R->K[1][i] + e2 * R->K[2][i] + e3 * R->K[3][i];
+  const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
+  const double r = fabs(E * h) / (atol[i] + rtol * (a0 > a1 ? a0 : a1));
+  if (r > en) en = r;
   return en < 1e10 ? en : 1e10; /* NaN too */
 }
 
@@ -950,7 +990,7 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   size_t next = 1;
   R.t = s->t[0];
   const double tend = s->t[s->n - 1];
-  R.h = fmin(hmax, 0.1 * (s->t[1] - s->t[0]));
+  R.h = min2(hmax, 0.1 * (s->t[1] - s->t[0]));
   int rejected_last = 0, kink_tries = 0;
   long n_lim = 0; /* shortened or rejected steps that crossed a valve limit */
   double h_plan = R.h;
@@ -970,7 +1010,7 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
       h_knot = R.h;
       R.h = s->t[next] - R.t;
     }
-    const double hmin = 1e-13 * fmax(1.0, fabs(R.t));
+    const double hmin = 1e-13 * max2(1.0, fabs(R.t));
     if (R.h < hmin)
       return sliding_diagnosis(
           &c, &R, n_lim, 0,
@@ -989,14 +1029,14 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
       rejected_last = 1;
       continue;
     }
-    const double en = rk_error(&R, atol, off, rtol);
+    const double en = R.tb == &BS32 ? rk_error_bs32(&R, atol, off, rtol) : rk_error(&R, atol, off, rtol);
     if (en <= 1.0) {
       /* A kink inside the step: end the step just past it instead, so that only the
        * step's last stage (no weight in the solution) lies beyond it and the next step
        * starts on the new branch. The secant estimate is refined by the retries. */
       const double th = kink_fraction(R.g0, R.g1);
       if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-        const double eps = fmax(PF_KINK_EPS * R.h, hmin);
+        const double eps = max2(PF_KINK_EPS * R.h, hmin);
         const double hk = th * R.h + eps;
         if (hk < R.h - eps) {
           if (kink_tries++ == 0) h_plan = R.h;
@@ -1014,9 +1054,9 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
       double fac = en > 0 ? 0.9 * errfac(R.tb, en, expo) : 5.0;
       if (fac > 5.0) fac = 5.0;
       if (rejected_last && fac > 1.0) fac = 1.0;
-      R.h = fmin(hmax, R.h * fac);
-      if (kink_tries) R.h = fmin(hmax, fmax(R.h, h_plan)); /* resume the step planned before */
-      else if (h_knot > 0.0 && fac >= 1.0) R.h = fmin(hmax, fmax(R.h, h_knot));
+      R.h = min2(hmax, R.h * fac);
+      if (kink_tries) R.h = min2(hmax, max2(R.h, h_plan)); /* resume the step planned before */
+      else if (h_knot > 0.0 && fac >= 1.0) R.h = min2(hmax, max2(R.h, h_knot));
       kink_tries = 0;
       rejected_last = 0;
     } else {
