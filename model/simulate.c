@@ -174,29 +174,56 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
+/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
+ * each lane does the scalar operations in the same order, so the results are the same. */
+typedef double v2d __attribute__((vector_size(16)));
+typedef long long v2i __attribute__((vector_size(16)));
+static inline v2d v2_ld(const double *p) {
+  v2d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
+static inline v2d v2_abs(v2d x) {
+  const v2i m = {INT64_MAX, INT64_MAX};
+  return (v2d)((v2i)x & m);
+}
+static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
- * out_i = y0_i + th (c[0]_i + th (c[1]_i + th c[2]_i)) (the interpolant of dense(), in
- * the form that costs least per sample: the coefficients once per step). */
+ * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
+ * c3 = h f0 + h f1 - 2 d, d = y1 - y0 (the interpolant of dense(), in the form that costs
+ * least per sample: the coefficients once per step; components 0-3 in two pairs). */
+typedef struct herm5 {
+  v2d y0[2], c1[2], c2[2], c3[2]; /* components 0-1 and 2-3 */
+  double y04, c14, c24, c34;      /* component 4 */
+} herm5;
+
 static inline __attribute__((always_inline)) void hermite_coeffs(double h, const double *restrict y0,
                                                                  const double *restrict y1,
                                                                  const double *restrict f0,
-                                                                 const double *restrict f1,
-                                                                 double c[3][NY]) {
-  for (int i = 0; i < NY; i++) {
-    const double d = y1[i] - y0[i], hf0 = h * f0[i], hf1 = h * f1[i];
-    c[0][i] = hf0;
-    c[1][i] = 3 * d - 2 * hf0 - hf1;
-    c[2][i] = hf0 + hf1 - 2 * d;
+                                                                 const double *restrict f1, herm5 *H) {
+  for (int j = 0; j < 2; j++) {
+    const v2d a = v2_ld(y0 + 2 * j), d = v2_ld(y1 + 2 * j) - a;
+    const v2d hf0 = h * v2_ld(f0 + 2 * j), hf1 = h * v2_ld(f1 + 2 * j);
+    H->y0[j] = a;
+    H->c1[j] = hf0;
+    H->c2[j] = 3 * d - 2 * hf0 - hf1;
+    H->c3[j] = hf0 + hf1 - 2 * d;
   }
+  const double d = y1[4] - y0[4], hf0 = h * f0[4], hf1 = h * f1[4];
+  H->y04 = y0[4];
+  H->c14 = hf0;
+  H->c24 = 3 * d - 2 * hf0 - hf1;
+  H->c34 = hf0 + hf1 - 2 * d;
 }
 
-/* The state at th from hermite_coeffs; all = 0 skips q1 (out[1] is left unset), which no
- * output reads. */
-static inline __attribute__((always_inline)) void hermite_state(double th, const double *restrict y0,
-                                                                const double c[3][NY], int all,
-                                                                double *restrict out) {
-  for (int i = 0; i < NY; i++)
-    if (all || i != 1) out[i] = y0[i] + th * (c[0][i] + th * (c[1][i] + th * c[2][i]));
+/* The state at th from hermite_coeffs. */
+static inline __attribute__((always_inline)) void hermite_state(double th, const herm5 *H, double *restrict out) {
+  for (int j = 0; j < 2; j++) {
+    const v2d v = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
+    memcpy(out + 2 * j, &v, sizeof v);
+  }
+  out[4] = H->y04 + th * (H->c14 + th * (H->c24 + th * H->c34));
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -205,12 +232,14 @@ static inline __attribute__((always_inline)) void hermite_state(double th, const
  * that already ends at a kink, needs no retry. Bands: N, rad, V, V, Pa, Pa, ratio. */
 static double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
-  double pmin = 0.0; /* most steps change no sign: one branch-free test of the products */
-  for (int k = 0; k < NG; k++) {
-    const double pk = g0[k] * g1[k];
-    pmin = pk < pmin ? pk : pmin;
+  /* most steps change no sign: one branch-free test of the products, in pairs */
+  v2d pm = {0.0, 0.0};
+  for (int k = 0; k + 1 < NG; k += 2) {
+    const v2d pk = v2_ld(g0 + k) * v2_ld(g1 + k);
+    pm = v2_sel(pk < pm, pk, pm);
   }
-  if (!(pmin < 0.0)) return 2.0;
+  const double plast = (NG % 2) ? g0[NG - 1] * g1[NG - 1] : 0.0;
+  if (!(pm[0] < 0.0 || pm[1] < 0.0 || plast < 0.0)) return 2.0;
   double th = 2.0;
   for (int k = 0; k < NG; k++)
     if (g0[k] * g1[k] < 0.0 && fabs(g0[k]) > band[k] && fabs(g1[k]) > band[k]) {
@@ -838,21 +867,6 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, d
   return en < 1e10 ? en : 1e10; /* NaN too */
 }
 
-/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
- * each lane does the scalar operations in the same order, so the results are the same. */
-typedef double v2d __attribute__((vector_size(16)));
-typedef long long v2i __attribute__((vector_size(16)));
-static inline v2d v2_ld(const double *p) {
-  v2d v;
-  memcpy(&v, p, sizeof v);
-  return v;
-}
-static inline v2d v2_abs(v2d x) {
-  const v2i m = {INT64_MAX, INT64_MAX};
-  return (v2d)((v2i)x & m);
-}
-static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
-
 /* rk_error for Bogacki-Shampine (the hot path), components 0-3 in two pairs: the same
  * numbers. */
 _Static_assert(NY == 5, "rk_error_bs32 and hermite_state are written for 5 states");
@@ -886,18 +900,16 @@ static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
   const int nS = R->nS;
   size_t k = *next;
   if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
-    double hc[3][NY]; /* the state's Hermite (used for BS32) */
-    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], hc);
+    herm5 hc; /* the state's Hermite (used for BS32) */
+    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], &hc);
     do {
       const double th = (s->t[k] - R->t) / R->h;
       if (th >= 1.0) {
         memcpy(R->yo, R->y1, sizeof R->yo);
         if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
       } else {
-        if (tb == &BS32 && !nS) /* the state: fixed length, no aliasing (the hot path) */
-          hermite_state(th, R->y, (const double(*)[NY])hc, 0, R->yo);
-        else if (tb == &BS32)
-          hermite_state(th, R->y, (const double(*)[NY])hc, 1, R->yo);
+        if (tb == &BS32) /* the state: fixed length, no aliasing (the hot path) */
+          hermite_state(th, &hc, R->yo);
         else
           dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
         if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
