@@ -37,6 +37,13 @@
 
 /* Nominal magnitudes of the state components: the absolute tolerance of component i is
  * solver.atol * nominal[i]. Pressures ~1 bar, q1 ~ 1 bar * omega_n is set per model. */
+/* The relative tolerance acts on a state's size only up to the change of it that moves F
+ * by this many newtons (error_scales). Uncapped, rtol |y| grows with the pressures: at
+ * 3-10 bar gauge (forces of 40-240 N, a stiff object, an underdamped valve) the per-step
+ * allowance reached 1e-4 N and the run missed the 1e-4 N promise by up to 6x. 3 N keeps
+ * the steps of the reference inputs within 1 % (paper_free_motion) and 5 % (steps) of
+ * the uncapped ones; 1 N costs 4 % and 12 %. */
+#define PF_RTOL_SPAN_N 3.0
 /* Kinks: at most this many shortened retries of one step; a shortened step ends this
  * fraction of its length past the estimated kink. */
 #define PF_KINK_TRIES 3
@@ -74,8 +81,9 @@ static double force_per_pressure(const pf_model *m, const pf_sim *s) {
  * underdamped valve, zeta < 1/2, where the peak of the p1 response sets it). z_I: the
  * integral that moves the valve command by P_N / K_V (P_N / (K_V Ki)), z_D likewise
  * through Kd / Tf (at most 1 in their own units). The relative part acts on gauge
- * pressures (off = p_atm for P_mu). */
-static void error_scales(const pf_model *m, const pf_sim *s, double *atol, double *off) {
+ * pressures (off = p_atm for P_mu) and is capped in force units too: it grows with
+ * |y_i - off_i| only up to cap_i = PF_RTOL_SPAN_N nominal_i (see there). */
+static void error_scales(const pf_model *m, const pf_sim *s, double *atol, double *off, double *cap) {
   const pf_params *p = &m->p;
   const double dFdP = force_per_pressure(m, s);
   double PN = dFdP > 0.0 ? 1.0 / dFdP : 1e5;
@@ -88,6 +96,7 @@ static void error_scales(const pf_model *m, const pf_sim *s, double *atol, doubl
   for (int i = 0; i < NY; i++) {
     atol[i] = p->solver.atol * nominal[i];
     off[i] = i == 2 ? p->environment.p_atm : 0.0;
+    cap[i] = PF_RTOL_SPAN_N * nominal[i];
   }
 }
 
@@ -792,8 +801,9 @@ static int rk_stages(ctx *c, rk_run *R) {
 }
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its
- * tolerance atol_i + rtol max(|y_i - off_i|, |y1_i - off_i|). */
-static double rk_error(const rk_run *R, const double *atol, const double *off, double rtol) {
+ * tolerance atol_i + rtol min(max(|y_i - off_i|, |y1_i - off_i|), cap_i). */
+static double rk_error(const rk_run *R, const double *atol, const double *off, const double *cap,
+                       double rtol) {
   const rk_tab *tb = R->tb;
   double en = 0.0, E[NY];
   if (tb == &BS32) /* the hot path: no coefficient loop */
@@ -808,7 +818,8 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, d
   for (int i = 0; i < NY; i++) {
     const double e = E[i] * R->h;
     const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
-    const double sc = atol[i] + rtol * (a0 > a1 ? a0 : a1);
+    const double a = a0 > a1 ? a0 : a1; /* not fmin: a libm call on the hot path */
+    const double sc = atol[i] + rtol * (a < cap[i] ? a : cap[i]);
     const double r = fabs(e) / sc;
     if (r > en) en = r;
   }
@@ -913,8 +924,8 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   R.nS = NY * s->np;
   R.S = s->swork; R.Stmp = R.S + R.nS; R.S1 = R.Stmp + R.nS; R.So = R.S1 + R.nS; R.KS = R.So + R.nS;
   const double rtol = p->solver.rtol;
-  double atol[NY], off[NY];
-  error_scales(m, s, atol, off);
+  double atol[NY], off[NY], cap[NY];
+  error_scales(m, s, atol, off, cap);
   const double hmax = p->solver.h_max > 0 ? p->solver.h_max : INFINITY;
   const long max_steps = (long)p->solver.max_steps;
   const double expo = 1.0 / (R.tb->order_low + 1);
@@ -961,7 +972,7 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
       rejected_last = 1;
       continue;
     }
-    const double en = rk_error(&R, atol, off, rtol);
+    const double en = rk_error(&R, atol, off, cap, rtol);
     if (en <= 1.0) {
       /* A kink inside the step: end the step just past it instead, so that only the
        * step's last stage (no weight in the solution) lies beyond it and the next step

@@ -24,6 +24,11 @@
 #include <string.h>
 
 #define NCASE 60
+/* and the high-pressure group: replayed sines of valve commands up to the valve's top, an
+ * underdamped valve, the muscle's volume change half the time; pressures of several bar,
+ * forces of 10-100 N, where a relative tolerance that grows with the pressures (uncapped)
+ * missed the promise */
+#define NHIGH 18
 #define NMAX 4001
 #define F_TOL 1e-4 /* N: the promise */
 
@@ -61,6 +66,13 @@ static size_t make_input(int kind, double fs, double *t, double *a) {
     a[i] = PF_DEG2RAD(d);
   }
   return n;
+}
+
+/* The high-pressure group's changes to a draw of draw_params. */
+static void draw_high(pf_params *p) {
+  p->valve.zeta = lurand(0.3, 1.0);
+  p->object.K_obj = lurand(8.0, 100.0);
+  p->muscle.volume_change = urand(0, 1) < 0.5;
 }
 
 /* Every plant parameter within a physical range around Table 1; the controller by type. */
@@ -101,8 +113,9 @@ int main(void) {
   int worst_case = -1, run = 0;
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   long evals = 0;
-  for (int c = 0; c < NCASE; c++) {
-    const int ctl = c % 3, kind = (c / 3) % 5, replay = c % 7 == 6;
+  for (int c = 0; c < NCASE + NHIGH; c++) {
+    const int high = c >= NCASE;
+    const int ctl = c % 3, kind = (c / 3) % 5, replay = high || c % 7 == 6;
     static const double rates[4] = {1000, 500, 2000, 250};
     const double fs = rates[(c / 2) % 4];
     pf_params p;
@@ -111,8 +124,12 @@ int main(void) {
     int tries = 0;
     do { /* redraw the rare parameter sets that leave the muscle's length range */
       draw_params(&p, ctl);
+      if (high) draw_high(&p);
       n = make_input(kind, fs, T, A);
-      if (replay) /* an open-loop staircase of valve commands, 0 to 8 V */
+      const double vtop = urand(4.0, 10.0), fv = lurand(0.5, 10.0); /* V, Hz */
+      if (replay && high) /* a sine of valve commands between 0 and vtop */
+        for (size_t i = 0; i < n; i++) V[i] = vtop * (0.5 + 0.5 * sin(2 * PF_PI * fv * T[i]));
+      else if (replay) /* an open-loop staircase of valve commands, 0 to 8 V */
         for (size_t i = 0; i < n; i++) V[i] = floor(T[i] * 4) * 2.0 * urand(0.9, 1.0) * 0.5 + urand(0, 0.01);
       pf_model *m = pf_model_create(&p, &err);
       st = m ? pf_sim_set_input(s, n, T, A, replay ? V : NULL, &err) : err.status;
@@ -139,15 +156,15 @@ int main(void) {
       if (fabs(F0[i] - pf_sim_trace(sr)->F_N[i]) > d) { d = fabs(F0[i] - pf_sim_trace(sr)->F_N[i]); at = i; }
     if (d > worst) { worst = d; worst_case = c; }
     if (!(d <= F_TOL))
-      fprintf(stderr, "case %d (%s, %s tendon, input %d at %.0f Hz%s): max |F - F_ref| = %.3g N at t = %.4f s\n", c,
-              ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID", p.linkage.tendon ? "bilateral" : "unilateral", kind, fs,
-              replay ? ", replay" : "", d, T[at]);
+      fprintf(stderr, "case %d (%s%s, %s tendon, input %d at %.0f Hz%s): max |F - F_ref| = %.3g N at t = %.4f s\n",
+              c, high ? "high pressure, " : "", ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID",
+              p.linkage.tendon ? "bilateral" : "unilateral", kind, fs, replay ? ", replay" : "", d, T[at]);
     CHECK(d <= F_TOL);
     run++;
   }
   printf("%d cases: worst max |F - F_ref| = %.3g N (case %d), promise %.0e N; %ld RHS evaluations in all\n", run,
          worst, worst_case, F_TOL, evals);
-  CHECK(run == NCASE);
+  CHECK(run == NCASE + NHIGH);
   pf_sim_destroy(s);
   pf_sim_destroy(sr);
   PF_TEST_END();
