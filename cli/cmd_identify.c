@@ -77,12 +77,14 @@ static void help(void) {
       "                     measured force variation in every run (default 10; -1e9 disables)\n"
       "  --out FITTED.ini   the complete fitted parameter file (required)\n"
       "  --report DIR       DIR/report.md with tables, warnings and plots\n"
-      "  --summary OUT.csv  name,value,std_error,ci95_low,ci95_high,unit per fitted parameter,\n"
-      "                     then cost, rmse_force_N and per-run RMSE rows\n"
+      "  --summary OUT.csv  name,value,std_error,ci95_low,ci95_high,unit per fitted parameter\n"
+      "                     (one held by a bound: no s.e. or interval, and an on_bound:NAME\n"
+      "                     row), then cost, rmse_force_N and per-run RMSE rows\n"
       "  -q, --quiet        errors only;  -v, --verbose  more detail\n"
       "  -h, --help         this text\n\n"
       "The verdict (ok / warning / failed) is printed first. A FAILED fit (no convergence, no\n"
-      "covariance, s^2 far above its expected value, absurd estimates) writes no output file.\n\n"
+      "covariance, s^2 far above its expected value, absurd estimates) writes no output file.\n"
+      "The same recording given twice (--data, or --data and --validate) is refused.\n\n"
       "Exit status: 0 success (verdict ok or warning), 1 bad data or failed fit, 2 usage error.\n");
 }
 
@@ -313,6 +315,33 @@ static int read_runs(const cli_ctx *c, const id_args *a, const pf_params *base,
   return CLI_OK;
 }
 
+/* 1 if a and b hold the same recording (a file given twice, or a copy of it): the same
+ * time, angle and force samples. */
+static int same_recording(const pf_run_data *a, const pf_run_data *b) {
+  if (a->n != b->n || !a->force_N || !b->force_N) return 0;
+  const size_t sz = a->n * sizeof(double);
+  return !memcmp(a->time_s, b->time_s, sz) && !memcmp(a->alpha1_rad, b->alpha1_rad, sz) &&
+         !memcmp(a->force_N, b->force_N, sz);
+}
+
+/* A recording fitted twice counts its information twice (every interval sqrt(2) too
+ * narrow), and validating on a fitted recording is no validation: both are refused. */
+static int check_distinct(const cli_ctx *c, const pf_run_data *rd, int n, const pf_run_data *vd, int nv) {
+  for (int i = 0; i < n; i++)
+    for (int j = i + 1; j < n; j++)
+      if (same_recording(&rd[i], &rd[j]))
+        return cli_error(c, "--data %s and --data %s are the same recording (identical time, angle "
+                            "and force samples): fitted twice, its information would count twice and "
+                            "every interval would be too narrow by sqrt(2); give it once",
+                         rd[i].path, rd[j].path);
+  for (int i = 0; i < nv; i++)
+    for (int j = 0; j < n; j++)
+      if (same_recording(&vd[i], &rd[j]))
+        return cli_error(c, "--validate %s is the same recording as --data %s: a validation needs a "
+                            "run the fit has not seen", vd[i].path, rd[j].path);
+  return CLI_OK;
+}
+
 /* Every output is checked now (writable, not an input), written after the fit and
  * committed together at the end; the stage paths go to *_st. */
 static int plan_outputs(const cli_ctx *c, pf_outset *os, const id_args *a, const char **out_st,
@@ -396,6 +425,7 @@ static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_
   int rc = plan_outputs(c, os, a, &out_st, &sum_st, &rep_st);
   if (!rc) rc = read_runs(c, a, base, a->data, a->ndata, 1, rd, runs);
   if (!rc) rc = read_runs(c, a, base, a->val, a->nval, 0, vd, vruns);
+  if (!rc) rc = check_distinct(c, rd, a->ndata, vd, a->nval);
   if (!rc && pf_id_spec_check(spec, &runs[0].params, &err) != PF_OK) rc = cli_error(c, "%s", err.msg);
   if (!rc) {
     prog pg = {.p = {.c = c, .label = "fit"}, .max_iterations = a->opt.max_iterations};

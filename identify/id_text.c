@@ -357,15 +357,24 @@ static int sum_writer(FILE *f, void *user) {
   for (int j = 0; j < res->n; j++) {
     const pf_param_desc *d = pf_param_info(res->idx[j]);
     const double sc = d->show_scale;
+    /* an estimate held by a bound has no meaningful s.e. or interval (the bound, not the
+     * data, determines it): empty cells, and an on_bound row names the bound */
+    const int held = res->flags[j] & PF_ID_FLAG_BOUND;
     csv_name(f, d->name);
     csv_num(f, res->value[j] / sc);
-    csv_num(f, res->se[j] / sc);
-    csv_num(f, res->ci_lo[j] / sc);
-    csv_num(f, res->ci_hi[j] / sc);
+    csv_num(f, held ? NAN : res->se[j] / sc);
+    csv_num(f, held ? NAN : res->ci_lo[j] / sc);
+    csv_num(f, held ? NAN : res->ci_hi[j] / sc);
     fputc(',', f);
     csv_name(f, d->show_unit);
     fputc('\n', f);
   }
+  for (int j = 0; j < res->n; j++)
+    if (res->flags[j] & PF_ID_FLAG_BOUND) {
+      const pf_param_desc *d = pf_param_info(res->idx[j]);
+      const double b = fabs(res->value[j] - res->lo[j]) <= fabs(res->hi[j] - res->value[j]) ? res->lo[j] : res->hi[j];
+      csv_row(f, "on_bound", d->name, b / d->show_scale, d->show_unit);
+    }
   csv_row(f, "verdict", NULL, res->verdict, "0 ok, 1 warning, 2 failed");
   csv_row(f, "cost", NULL, res->cost, "");
   csv_row(f, "s2", NULL, res->s2, "");

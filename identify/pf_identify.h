@@ -474,7 +474,9 @@ pf_status pf_id_write_report(const char *dir, const pf_id_report_input *in, cons
 
 /* Writes the --summary CSV (atomic): header "name,value,std_error,ci95_low,ci95_high,unit",
  * one row per fitted parameter (full name, values in the report's display units named in
- * the unit column, shortest exact form: pf_format_double), then "verdict" (0 ok, 1 warning, 2 failed), "cost", "s2",
+ * the unit column, shortest exact form: pf_format_double; a parameter that ended on a
+ * bound has empty std_error and ci95 cells, since the bound, not the data, holds it), then
+ * "on_bound:<name>" (the bound) for each such parameter, "verdict" (0 ok, 1 warning, 2 failed), "cost", "s2",
  * "s2_expected", "rmse_force_N" and per run "rmse_force_N:<file>", "lag1:<file>",
  * "edge_ratio:<file>", per validation run (val, val_q, nval; may be NULL/0)
  * "val_rmse_force_N:<file>" and "val_fit_pct:<file>", and per start k "start<k>:cost",

@@ -642,7 +642,8 @@ pf_status pf_run_read_columns(const char *path, const char *columns, pf_run_data
           c.failed = 1;
         continue;
       }
-      if (q[strspn(q, "\r\n")] == '\0') continue; /* blank line */
+      /* blank: every byte of the line (a NUL is not blank: "\0\1,3" must not vanish) */
+      if (strspn(q, "\r\n") == len - (size_t)(q - s)) continue;
     }
     content = 1;
     int rows_before = c.rows_done;

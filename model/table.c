@@ -148,7 +148,8 @@ static void t_parse(tctx *c, FILE *f, struct csv_parser *p) {
     if (c->lineno == 1 && len >= 3 && !memcmp(s, "\xEF\xBB\xBF", 3)) s += 3, len -= 3;
     if (!pending) {
       const char *q = s + strspn(s, " \t");
-      if (*q == '#' || q[strspn(q, "\r\n")] == '\0') continue; /* comment, blank */
+      /* comment, or blank in every byte (a line starting with a NUL is not blank) */
+      if (*q == '#' || strspn(q, "\r\n") == len - (size_t)(q - s)) continue;
     }
     const size_t rows = c->t->nrow + (c->t->ncol == 0);
     const size_t used = csv_parse(p, s, len, t_field, t_row, c);

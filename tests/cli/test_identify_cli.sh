@@ -4,7 +4,8 @@
 #   column, unknown fit key, bounds lo >= hi, start outside the bounds, a run the linkage
 #   cannot follow, --drive replay without vref_V), with no output file left behind;
 #   a small fit writes FITTED.ini that `pamfinger simulate --params` accepts, and the
-#   --summary CSV has the specified header.
+#   --summary CSV has the specified header; a parameter held by a bound has no interval
+#   in the summary; the same recording given twice (or as its own validation) is refused.
 # Usage: bash test_identify_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF="$1"
@@ -63,6 +64,24 @@ expect 1 "the fit FAILED (no output written)" -- \
   "$PF" identify --data short.csv --fit zeta,omega_n --drive replay --out fitted3.ini
 [ -e fitted3.ini ] && fail "a FAILED fit wrote fitted3.ini"
 grep -q "^VERDICT: failed" out.txt || fail "the verdict is not printed first"
+
+# an estimate held by a bound (zeta, truth 1.5, bounded at 1.49): the summary gives no
+# s.e. or interval for it (they would look confident; the bound, not the data, holds it)
+# and names the bound; the other parameter keeps its interval
+expect 0 "use its numbers with care" -- "$PF" identify --data short.csv --fit zeta,omega_n --drive replay \
+  --set muscle.E=1.1MPa --set muscle.n_i=1.48 --set flow.C=4.5e-9 --set flow.b=0.33 --set valve.zeta=1.2 \
+  --bounds zeta=1:1.49 --out fb.ini --summary fb.csv
+grep -q "valve.zeta ended on a bound" out.txt || fail "bounded fit: no warning: $(head -5 out.txt)"
+grep -qx "valve.zeta,1.49,,,," fb.csv || fail "bounded fit: interval of a parameter on its bound: $(grep ^valve.zeta fb.csv)"
+grep -qx "on_bound:valve.zeta,1.49,,,," fb.csv || fail "bounded fit: no on_bound row"
+grep -qE "^valve.omega_n,[0-9.]+,[0-9.]+,[0-9.]+,[0-9.]+,rad/s$" fb.csv || fail "bounded fit: omega_n lost its interval"
+# the same recording twice (a copy): refused, it would count twice; validation on it too
+cp short.csv copy.csv
+expect 1 "--data short.csv and --data copy.csv are the same recording" -- \
+  "$PF" identify --data short.csv --data copy.csv --fit zeta --out dup.ini
+expect 1 "--validate copy.csv is the same recording as --data short.csv" -- \
+  "$PF" identify --data short.csv --validate copy.csv --fit zeta --out dup.ini
+[ -e dup.ini ] && fail "a refused duplicate wrote dup.ini"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
 echo "all identify CLI checks passed"

@@ -216,6 +216,12 @@ static void test_meta_and_nul(void) {
   CHECK(pf_run_read("nul.csv", &r, &err) == PF_ERR_PARSE);
   CHECK_STR_CONTAINS(err.msg, "nul.csv:2:2: the cell contains a NUL byte");
   pf_run_free(&r);
+  /* a row that starts with a NUL is not a blank line to skip (it was dropped silently) */
+  const char t2b[] = "time_s,alpha1_rad\n0,0.3\n\0\1,3\n2,0.4\n";
+  write_file("nul.csv", t2b, sizeof t2b - 1);
+  CHECK(pf_run_read("nul.csv", &r, &err) == PF_ERR_PARSE);
+  CHECK_STR_CONTAINS(err.msg, "nul.csv:3:1: the cell contains a NUL byte");
+  pf_run_free(&r);
   unlink("nul.csv");
   /* alpha1_deg = 1e308 must not overflow to inf: x pi / 180 is computed without it */
   const char t3[] = "time_s,alpha1_deg\n0,1e308\n1,20\n";
@@ -500,6 +506,12 @@ static void test_table(void) {
     double v = 0;
     CHECK(pf_csv_table_number(&t, 2, 1, &v, &err) == PF_OK && v == 3);
   }
+  pf_csv_table_free(&t);
+  /* a line that starts with a NUL is not blank: an error, not a row dropped silently */
+  const char t1b[] = "name,x_mm\na,1\n\0\1,5\nb,2\n";
+  write_file("table.csv", t1b, sizeof t1b - 1);
+  CHECK(pf_csv_table_read("table.csv", &t, &err) == PF_ERR_PARSE);
+  CHECK_STR_CONTAINS(err.msg, "table.csv:3:1: the cell contains a NUL byte");
   pf_csv_table_free(&t);
   const char *t2 = "name,x_mm\na,1\nb,2\"x\"\n";
   write_file("table.csv", t2, strlen(t2));
