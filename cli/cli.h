@@ -88,7 +88,8 @@ int cli_apply_run_meta(const cli_ctx *c, const pf_run_data *run, const cli_sets 
  * loader of the subcommands. Errors printed; CLI_OK or CLI_FAIL (run left empty). */
 int cli_read_run(const cli_ctx *c, const char *path, const char *columns, const cli_sets *sets,
                  pf_params *p, pf_param_origins *o, pf_run_data *run);
-/* --columns MAP: checks the mapping at option time (usage error naming --columns). */
+/* --columns MAP: checks the mapping at option time (usage error naming --columns; given
+ * twice, a usage error too: the mappings are not merged). *out must start NULL. */
 int cli_parse_columns(const cli_ctx *c, const char *text, const char **out);
 /* The name,value,unit summary CSV of synthesize and synthesize path. A value that is not
  * available (NaN: e.g. a margin of a constraint that could not be evaluated) stays NaN:
@@ -134,6 +135,11 @@ int cli_sensitivity_demo(const cli_ctx *c, struct pf_report *r, int level, const
 #define CLI_GETOPT_SHORT ":"
 struct option;
 int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts);
+/* A single-valued option (a file, a directory, a fit list) given once: stores optarg in
+ * *slot, or, when *slot is already set, returns the usage error "--NAME given twice
+ * ('A' and 'B'); it takes one value" (NAME from opts by the option's value ch): the
+ * first one would be ignored silently (--params A --params B is not A then B). */
+int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch);
 
 /* Flags of cli_parse_double: the bound itself is excluded. */
 enum { CLI_OPEN_LO = 1, CLI_OPEN_HI = 2 };

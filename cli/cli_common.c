@@ -196,6 +196,9 @@ int cli_read_run(const cli_ctx *c, const char *path, const char *columns, const 
 
 int cli_parse_columns(const cli_ctx *c, const char *text, const char **out) {
   pf_error err;
+  if (*out)
+    return cli_usage_error(c, "--columns given twice ('%s' and '%s'): give one mapping, e.g. "
+                              "--columns %s,%s", *out, text, *out, text);
   if (pf_run_columns_check(text, &err) != PF_OK) return cli_usage_error(c, "--columns: %s", err.msg);
   *out = text;
   return CLI_OK;
@@ -364,6 +367,17 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
   if (n == 1 && eq && match->has_arg == no_argument)
     return cli_usage_error(c, "option '--%s' takes no value (got '%s')", match->name, arg);
   return cli_usage_error(c, "unknown option '%.*s'", len, arg);
+}
+
+int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch) {
+  if (!*slot) {
+    *slot = optarg;
+    return CLI_OK;
+  }
+  const char *name = "?";
+  for (const struct option *o = opts; o->name; o++)
+    if (o->val == ch) { name = o->name; break; }
+  return cli_usage_error(c, "--%s given twice ('%s' and '%s'); it takes one value", name, *slot, optarg);
 }
 
 /* ---------------------------------------------------------------- signals */

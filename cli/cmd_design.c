@@ -220,10 +220,10 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'p': a->pfile = optarg; break;
+    case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(c, &a->sets, optarg)) return CLI_USAGE; break;
-    case 'f': a->fit = optarg; break;
-    case 'o': a->out = optarg; break;
+    case 'f': if (cli_once(c, &a->fit, opts, ch)) return CLI_USAGE; break;
+    case 'o': if (cli_once(c, &a->out, opts, ch)) return CLI_USAGE; break;
     case 'T': if (parse_qty(c, "--duration", optarg, U_TIME, 1e-3, 600, &a->o.duration_s)) return CLI_USAGE; break;
     case 'R': if (parse_qty(c, "--rate", optarg, U_FREQ, 10, 1e5, &a->o.rate_Hz)) return CLI_USAGE; break;
     case 'C':
@@ -276,8 +276,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
       a->cmp[a->ncmp++] = optarg;
       break;
     case 'y': a->verify = 1; break;
-    case 'W': a->rcov = optarg; break;
-    case 't': a->truth = optarg; break;
+    case 'W': if (cli_once(c, &a->rcov, opts, ch)) return CLI_USAGE; break;
+    case 't': if (cli_once(c, &a->truth, opts, ch)) return CLI_USAGE; break;
     case 'g': if (parse_sigma(c, optarg, &a->o.noise)) return CLI_USAGE; break;
     case 'S': {
       char *end;
@@ -288,8 +288,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     }
     case 'j': if (cli_parse_threads(c, optarg, &a->o.nthreads)) return CLI_USAGE; break;
     case 'M': if (cli_parse_columns(c, optarg, &a->columns)) return CLI_USAGE; break;
-    case 'r': a->rep = optarg; break;
-    case 'u': a->sum = optarg; break;
+    case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
+    case 'u': if (cli_once(c, &a->sum, opts, ch)) return CLI_USAGE; break;
     case 'q': c->quiet = 1; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(); return -1;

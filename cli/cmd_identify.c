@@ -246,7 +246,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     int st = CLI_OK;
     switch (ch) {
-    case 'p': a->pfile = optarg; break;
+    case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;
     case 's': st = cli_sets_add(c, &a->sets, optarg); break;
     case 'd':
       if (a->ndata >= MAXFILES) return cli_usage_error(c, "at most %d --data runs", MAXFILES);
@@ -256,7 +256,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
       if (a->nval >= MAXFILES) return cli_usage_error(c, "at most %d --validate runs", MAXFILES);
       a->val[a->nval++] = optarg;
       break;
-    case 'f': a->fit = optarg; break;
+    case 'f': if (cli_once(c, &a->fit, opts, ch)) return CLI_USAGE; break;
     case 'b':
       if (a->nbounds >= MAXBOUNDS) return cli_usage_error(c, "at most %d --bounds options", MAXBOUNDS);
       a->bounds[a->nbounds++] = optarg;
@@ -265,9 +265,9 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
     case 'g': st = parse_sigma(c, optarg, &a->opt); break;
     case 'D': case 'J': case 'C': st = parse_word_option(c, ch, optarg, a); break;
     case 'n': case 'S': case 'j': case 'I': case 'F': st = parse_number_option(c, ch, optarg, a); break;
-    case 'o': a->out = optarg; break;
-    case 'r': a->rep = optarg; break;
-    case 'u': a->sumfile = optarg; break;
+    case 'o': if (cli_once(c, &a->out, opts, ch)) return CLI_USAGE; break;
+    case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
+    case 'u': if (cli_once(c, &a->sumfile, opts, ch)) return CLI_USAGE; break;
     case 'M': st = cli_parse_columns(c, optarg, &a->columns); break;
     case 'q': c->quiet = 1; break;
     case 'v': c->verbose = 1; break;

@@ -39,9 +39,9 @@ int cmd_params(int argc, char **argv, pf_outset *outer) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'p': file = optarg; break;
+    case 'p': if (cli_once(&c, &file, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
-    case 'o': save = optarg; break;
+    case 'o': if (cli_once(&c, &save, opts, ch)) return CLI_USAGE; break;
     case 'S': si = 1; break;
     case 'q': c.quiet = 1; break;
     case 'h': help(); return CLI_OK;

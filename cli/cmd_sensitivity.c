@@ -236,8 +236,8 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'p': pfile = optarg; break;
-    case 'i': in = optarg; break;
+    case 'p': if (cli_once(&c, &pfile, opts, ch)) return CLI_USAGE; break;
+    case 'i': if (cli_once(&c, &in, opts, ch)) return CLI_USAGE; break;
     case 'V':
       if (nvary >= PF_STUDY_MAX_K) return cli_usage_error(&c, "at most %d --vary options", PF_STUDY_MAX_K);
       vary[nvary++] = optarg;
@@ -252,9 +252,9 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
     case 'Y': if (cli_parse_double(&c, "--max-time", optarg, 0, 1e9, CLI_OPEN_LO, &max_s)) return CLI_USAGE; break;
     case 'F': force = 1; break;
     case 'C': if (cli_parse_columns(&c, optarg, &columns)) return CLI_USAGE; break;
-    case 'r': rep = optarg; break;
-    case 'c': csv = optarg; break;
-    case 'M': metric = optarg; break;
+    case 'r': if (cli_once(&c, &rep, opts, ch)) return CLI_USAGE; break;
+    case 'c': if (cli_once(&c, &csv, opts, ch)) return CLI_USAGE; break;
+    case 'M': if (cli_once(&c, &metric, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
     case 'q': c.quiet = 1; c.tty = 0; break;
     case 'v': c.verbose = 1; break;

@@ -61,11 +61,11 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'p': pfile = optarg; break;
-    case 'i': in = optarg; break;
-    case 'o': out = optarg; break;
+    case 'p': if (cli_once(&c, &pfile, opts, ch)) return CLI_USAGE; break;
+    case 'i': if (cli_once(&c, &in, opts, ch)) return CLI_USAGE; break;
+    case 'o': if (cli_once(&c, &out, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
-    case 'r': rep = optarg; break;
+    case 'r': if (cli_once(&c, &rep, opts, ch)) return CLI_USAGE; break;
     case 'C': closed = 1; break;
     case 'c': if (cli_parse_columns(&c, optarg, &columns)) return CLI_USAGE; break;
     case 'q': c.quiet = 1; break;

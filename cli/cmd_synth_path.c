@@ -253,7 +253,7 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'P': a->pts = optarg; break;
+    case 'P': if (cli_once(c, &a->pts, opts, ch)) return CLI_USAGE; break;
     case 't':
       if (!strcmp(optarg, "prescribed")) a->prescribed = 1;
       else if (!strcmp(optarg, "free")) a->prescribed = 0;
@@ -294,9 +294,9 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
         return cli_usage_error(c, "--unit '%s': expected a short name such as mm", optarg);
       a->unit = optarg;
       break;
-    case 'S': a->sum = optarg; break;
-    case 'o': a->out = optarg; break;
-    case 'r': a->rep = optarg; break;
+    case 'S': if (cli_once(c, &a->sum, opts, ch)) return CLI_USAGE; break;
+    case 'o': if (cli_once(c, &a->out, opts, ch)) return CLI_USAGE; break;
+    case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
     case 's': {
       char *e;
       errno = 0;

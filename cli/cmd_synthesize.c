@@ -335,9 +335,9 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
   opterr = 0;
   while (r == CLI_OK && (ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'f': a->fspec = optarg; break;
-    case 'F': a->fset = optarg; break;
-    case 'b': case 'p': a->base = optarg; break;
+    case 'f': r = cli_once(c, &a->fspec, opts, ch); break;
+    case 'F': r = cli_once(c, &a->fset, opts, ch); break;
+    case 'b': case 'p': r = cli_once(c, &a->base, opts, ch); break;
     case 'x': r = cli_sets_add(c, &a->sets, optarg); break;
     case 'O':
       if (!strcmp(optarg, "range")) a->objective = PF_SYN_OBJ_RANGE;
@@ -376,10 +376,10 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
     case 'k': r = cli_parse_double(c, "--pip-ratio", optarg, 0, 10, 0, &a->k); break;
     case 'U': r = cli_parse_pair(c, "--mu-range", optarg, 0, 180, 0, &a->mu0, &a->mu1); break;
     case 'Q': r = cli_parse_pair(c, "--mcp-range", optarg, -180, 180, 0, &a->q0, &a->q1); break;
-    case 'o': a->out = optarg; break;
-    case 'N': a->inout = optarg; break;
-    case 'r': a->rep = optarg; break;
-    case 'S': a->sum = optarg; break;
+    case 'o': r = cli_once(c, &a->out, opts, ch); break;
+    case 'N': r = cli_once(c, &a->inout, opts, ch); break;
+    case 'r': r = cli_once(c, &a->rep, opts, ch); break;
+    case 'S': r = cli_once(c, &a->sum, opts, ch); break;
     case 'q': c->quiet = 1; c->tty = 0; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(0); return -1;

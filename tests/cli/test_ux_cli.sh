@@ -3,7 +3,8 @@
 # (ulimit -f) fails like a full disk (exit 1, "File too large", the existing output kept,
 # no temp file left) instead of the process being killed by SIGXFSZ. A bad option is one
 # usage error (exit 2) that names it and says what is wrong: a missing value is not
-# "unknown option", an abbreviation that fits several options lists them. `demo` is one
+# "unknown option", an abbreviation that fits several options lists them; a single-valued
+# option given twice is refused (the first would be lost silently). `demo` is one
 # transaction: a part that fails (here the identification, on a broken copy of its data)
 # stops the demo, exit 1 naming the part, and leaves DIR exactly as it was: the earlier
 # parts' reports (which ran fine) are not committed, the old index and reports stay, no
@@ -42,6 +43,19 @@ expect 2 "unknown option '-x'" -- "$PF" params -qx
 expect 2 "ambiguous option '--s' (--set, --save, --si)" -- "$PF" params --s x
 expect 2 "option '--closed-loop' takes no value (got '--clo=1')" -- "$PF" simulate --input in.csv --output q.csv --clo=1
 [ -e q.csv ] && fail "an option error wrote q.csv"
+
+# --- a single-valued option given twice: a usage error, not the first one silently lost
+expect 2 "--params given twice ('a.ini' and 'b.ini'); it takes one value" -- "$PF" simulate --params a.ini --params b.ini --input in.csv --output q.csv
+expect 2 "--output given twice" -- "$PF" simulate --input in.csv --output q.csv --output q2.csv
+expect 2 "--columns given twice ('time_s=t' and 'alpha1_deg=Angle'): give one mapping, e.g. --columns time_s=t,alpha1_deg=Angle" -- \
+  "$PF" simulate --input in.csv --output q.csv --columns time_s=t --columns alpha1_deg=Angle
+expect 2 "--base given twice" -- "$PF" synthesize finger --finger 40,25,20 --base a.ini --base b.ini --out L.ini
+expect 2 "--out given twice" -- "$PF" identify --data in.csv --out a.ini --out b.ini
+expect 2 "--fit given twice" -- "$PF" design --fit E --fit n_i --out e.csv
+expect 2 "--save given twice" -- "$PF" params --save a.ini --save b.ini
+expect 2 "--points given twice" -- "$PF" synthesize path --points a.csv --points b.csv
+expect 2 "--input given twice" -- "$PF" sensitivity --input in.csv --input in.csv
+[ -e q.csv ] || [ -e q2.csv ] || [ -e L.ini ] || [ -e a.ini ] && fail "an option given twice wrote output"
 
 # --- demo: all or nothing
 cp -r "$SRC/datasets" data && echo garbage >data/synthetic/steps_noisy.csv
