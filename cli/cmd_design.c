@@ -9,8 +9,10 @@
  *
  * Outputs are written only after everything was computed; if a later one fails the
  * earlier ones of this run are removed. No output may be one of the inputs. Exit codes:
- * 0 ok, 1 failure (bad input file, failed simulation, no feasible input, failed
- * verification fit), 2 usage error (the message names the option and its range).
+ * 0 ok, 1 failure (bad input file, failed simulation, no feasible input, the correlation
+ * cap not met: the closest input is then written, as synthesize writes its least violating
+ * design, failed verification fit), 2 usage error (the message names the option and its
+ * range).
  */
 #define _GNU_SOURCE
 #include "cli.h"
@@ -71,7 +73,7 @@ static void help(void) {
       "                      --params FITTED.ini to design at the fit)\n"
       "  --max-corr R        constraint on the worst predicted |correlation|, (0, 1] (default\n"
       "                      0.8; 1 = none); if no input meets it the one within the\n"
-      "                      limits closest to it is written with a warning\n"
+      "                      limits closest to it is written, and the exit status is 1\n"
       "  --evals N           criterion evaluations: 40 %% global (CRS2), 60 %% local (COBYLA),\n"
       "                      2..1000000 (default 800)\n"
       "  --compare RUN.csv   an experiment to compare with, simulated closed loop (repeatable;\n"
@@ -482,7 +484,8 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
   static pf_design_compare rows[MAXCMP + 2];
   static char names[MAXCMP + 2][160];
   static pf_design_verify ver;
-  int nrows = 1;
+  int nrows = 1, missed = 0;
+  double worst = NAN;
   cli_progress pg = {.c = &c, .label = "design: evaluations"};
   a.o.progress = progress_cb;
   a.o.progress_user = &pg;
@@ -501,6 +504,8 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
     if (!res.corr_met && spec.n > 1)
       cli_warn(&c, "no input met the correlation cap %.2f: the closest within the rig limits has |corr| %.4f",
                a.o.max_corr, res.ev.worst_corr);
+    missed = !res.corr_met && spec.n > 1;
+    worst = res.ev.worst_corr;
     if (!c.quiet) print_result(&a, &res, rows, nrows, &spec, a.verify ? &ver : NULL);
     char cmdline[4096];
     size_t l = (size_t)snprintf(cmdline, sizeof cmdline, "pamfinger");
@@ -516,5 +521,12 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
     if (a.sum) cli_info(&c, "wrote %s", a.sum);
     if (a.rep) cli_info(&c, "wrote %s/report.md", a.rep);
   }
+  /* a design that misses its correlation cap does not do its job: the closest input is
+   * kept (as synthesize keeps its least violating design), but the exit status says so */
+  if (rc == CLI_OK && missed)
+    rc = cli_error(&c, "the design does not meet --max-corr %.2f (worst predicted |corr| %.4f): the "
+                       "parameters it pairs are not separated; the closest input is written. Allow "
+                       "more --evals, a longer --duration, more --levels, or fit fewer parameters",
+                   a.o.max_corr, worst);
   return rc;
 }

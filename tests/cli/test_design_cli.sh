@@ -66,10 +66,17 @@ expect 0 "" -- "$PF" simulate --input exp.csv --output sim.csv
 expect 2 "--robust-cov needs --robust N" -- "$PF" design --out exp2.csv --robust-cov base.ini
 expect 1 "no parameter table" -- "$PF" design --out exp2.csv --robust 2 --robust-cov base.ini "${SMALL[@]}"
 expect 0 "" -- "$PF" identify --data "$SRC/datasets/synthetic/steps_noisy.csv" --fit E,n_i,zeta,omega_n --out fit.ini
-expect 0 "" -- "$PF" design --out exp2.csv --robust 2 --robust-cov fit.ini --fit E,n_i,zeta,omega_n --report rep2 "${SMALL[@]}"
+expect 0 "" -- "$PF" design --out exp2.csv --robust 2 --robust-cov fit.ini --fit E,n_i,zeta,omega_n --report rep2 "${SMALL[@]}" --max-corr 1
 grep -q "drawn from a previous fit's covariance" rep2/report.md || fail "report: robust points from the covariance"
 expect 1 "flow.C was not fitted there" -- "$PF" design --out exp3.csv --robust 2 --robust-cov fit.ini "${SMALL[@]}"
 [ -e exp3.csv ] && fail "an output was left after a failed --robust-cov run"
+# a design that misses its correlation cap does not do its job: the closest input is
+# written (as synthesize writes its least violating design), exit 1 with the reason
+rm -f cap.csv capsum.csv
+expect 1 "the design does not meet --max-corr 0.30 (worst predicted |corr|" -- \
+  "$PF" design --out cap.csv --summary capsum.csv --max-corr 0.3 "${SMALL[@]}" --compare "$SRC/datasets/steps.csv"
+grep -q "no input met the correlation cap 0.30" err.txt || fail "cap missed: no warning: $(cat err.txt)"
+[ -s cap.csv ] && [ -s capsum.csv ] || fail "cap missed: the closest input was not written"
 printf '' > /dev/null
 [ "$fails" = 0 ] && echo "all design CLI checks passed"
 exit $((fails > 0))
