@@ -9,8 +9,10 @@
  *
  * Outputs are written only after everything was computed; if a later one fails the
  * earlier ones of this run are removed. No output may be one of the inputs. Exit codes:
- * 0 ok, 1 failure (bad input file, failed simulation, no feasible input, failed
- * verification fit), 2 usage error (the message names the option and its range).
+ * 0 ok, 1 failure (bad input file, failed simulation, no feasible input, the correlation
+ * cap not met: the closest input is then written, as synthesize writes its least violating
+ * design, failed verification fit), 2 usage error (the message names the option and its
+ * range).
  */
 #define _GNU_SOURCE
 #include "cli.h"
@@ -71,7 +73,7 @@ static void help(void) {
       "                      --params FITTED.ini to design at the fit)\n"
       "  --max-corr R        constraint on the worst predicted |correlation|, (0, 1] (default\n"
       "                      0.8; 1 = none); if no input meets it the one within the\n"
-      "                      limits closest to it is written with a warning\n"
+      "                      limits closest to it is written, and the exit status is 1\n"
       "  --evals N           criterion evaluations: 40 %% global (CRS2), 60 %% local (COBYLA),\n"
       "                      2..1000000 (default 800)\n"
       "  --compare RUN.csv   an experiment to compare with, simulated closed loop (repeatable;\n"
@@ -220,10 +222,10 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'p': a->pfile = optarg; break;
+    case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(c, &a->sets, optarg)) return CLI_USAGE; break;
-    case 'f': a->fit = optarg; break;
-    case 'o': a->out = optarg; break;
+    case 'f': if (cli_once(c, &a->fit, opts, ch)) return CLI_USAGE; break;
+    case 'o': if (cli_once(c, &a->out, opts, ch)) return CLI_USAGE; break;
     case 'T': if (parse_qty(c, "--duration", optarg, U_TIME, 1e-3, 600, &a->o.duration_s)) return CLI_USAGE; break;
     case 'R': if (parse_qty(c, "--rate", optarg, U_FREQ, 10, 1e5, &a->o.rate_Hz)) return CLI_USAGE; break;
     case 'C':
@@ -276,8 +278,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
       a->cmp[a->ncmp++] = optarg;
       break;
     case 'y': a->verify = 1; break;
-    case 'W': a->rcov = optarg; break;
-    case 't': a->truth = optarg; break;
+    case 'W': if (cli_once(c, &a->rcov, opts, ch)) return CLI_USAGE; break;
+    case 't': if (cli_once(c, &a->truth, opts, ch)) return CLI_USAGE; break;
     case 'g': if (parse_sigma(c, optarg, &a->o.noise)) return CLI_USAGE; break;
     case 'S': {
       char *end;
@@ -288,8 +290,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     }
     case 'j': if (cli_parse_threads(c, optarg, &a->o.nthreads)) return CLI_USAGE; break;
     case 'M': if (cli_parse_columns(c, optarg, &a->columns)) return CLI_USAGE; break;
-    case 'r': a->rep = optarg; break;
-    case 'u': a->sum = optarg; break;
+    case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
+    case 'u': if (cli_once(c, &a->sum, opts, ch)) return CLI_USAGE; break;
     case 'q': c->quiet = 1; break;
     case 'v': c->verbose = 1; break;
     case 'h': help(); return -1;
@@ -482,7 +484,8 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
   static pf_design_compare rows[MAXCMP + 2];
   static char names[MAXCMP + 2][160];
   static pf_design_verify ver;
-  int nrows = 1;
+  int nrows = 1, missed = 0;
+  double worst = NAN;
   cli_progress pg = {.c = &c, .label = "design: evaluations"};
   a.o.progress = progress_cb;
   a.o.progress_user = &pg;
@@ -501,6 +504,8 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
     if (!res.corr_met && spec.n > 1)
       cli_warn(&c, "no input met the correlation cap %.2f: the closest within the rig limits has |corr| %.4f",
                a.o.max_corr, res.ev.worst_corr);
+    missed = !res.corr_met && spec.n > 1;
+    worst = res.ev.worst_corr;
     if (!c.quiet) print_result(&a, &res, rows, nrows, &spec, a.verify ? &ver : NULL);
     char cmdline[4096];
     size_t l = (size_t)snprintf(cmdline, sizeof cmdline, "pamfinger");
@@ -516,5 +521,12 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
     if (a.sum) cli_info(&c, "wrote %s", a.sum);
     if (a.rep) cli_info(&c, "wrote %s/report.md", a.rep);
   }
+  /* a design that misses its correlation cap does not do its job: the closest input is
+   * kept (as synthesize keeps its least violating design), but the exit status says so */
+  if (rc == CLI_OK && missed)
+    rc = cli_error(&c, "the design does not meet --max-corr %.2f (worst predicted |corr| %.4f): the "
+                       "parameters it pairs are not separated; the closest input is written. Allow "
+                       "more --evals, a longer --duration, more --levels, or fit fewer parameters",
+                   a.o.max_corr, worst);
   return rc;
 }
