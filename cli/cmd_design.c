@@ -307,6 +307,8 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
   if (a->truth && !a->verify) return cli_usage_error(c, "--truth needs --verify");
   if (a->rcov && a->o.robust < 2) return cli_usage_error(c, "--robust-cov needs --robust N with N >= 2");
   if (a->rcov && a->box_set) return cli_usage_error(c, "--robust-box and --robust-cov exclude each other");
+  if (a->box_set && a->o.robust < 2) /* the box would be ignored silently */
+    return cli_usage_error(c, "--robust-box needs --robust N with N >= 2");
   if (a->evals) {
     a->o.global_evals = (int)(0.4 * a->evals);
     a->o.local_evals = a->evals - a->o.global_evals;

@@ -403,8 +403,9 @@ static int syn_finger(cli_ctx *c, const syn_args *a, pf_finger *fg, char *label,
     fg->L_m = v[1] * 1e-3;
     fg->L_d = v[2] * 1e-3;
     snprintf(label, ll, "%.2f/%.2f/%.2f mm", v[0], v[1], v[2]);
-  } else if (read_finger_set(c, a->fset, fg, label, ll) != CLI_OK) {
-    return CLI_FAIL;
+  } else {
+    const int r = read_finger_set(c, a->fset, fg, label, ll); /* 2 for a malformed spec */
+    if (r != CLI_OK) return r;
   }
   pf_error err;
   if (pf_finger_check(fg, &err)) return cli_error(c, "%s", err.msg);

@@ -57,6 +57,12 @@ expect 2 "--points given twice" -- "$PF" synthesize path --points a.csv --points
 expect 2 "--input given twice" -- "$PF" sensitivity --input in.csv --input in.csv
 [ -e q.csv ] || [ -e q2.csv ] || [ -e L.ini ] || [ -e a.ini ] && fail "an option given twice wrote output"
 
+# --- an option that would be ignored, a malformed spec: usage errors (exit 2)
+expect 2 "--robust-box needs --robust N with N >= 2" -- "$PF" design --out e.csv --robust-box 1.5
+expect 2 "--finger-set $SRC/datasets/fingers.csv: expected FILE.csv:ROW" -- \
+  "$PF" synthesize finger --finger-set "$SRC/datasets/fingers.csv" --out L.ini
+[ -e e.csv ] || [ -e L.ini ] && fail "a usage error wrote output"
+
 # --- demo: all or nothing
 cp -r "$SRC/datasets" data && echo garbage >data/synthetic/steps_noisy.csv
 mkdir -p o/simulate_steps && echo "old report" >o/simulate_steps/report.md && echo "old index" >o/README.md
