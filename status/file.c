@@ -308,6 +308,32 @@ static char *canon_name(const char *p) {
   return out;
 }
 
+/* canon_name of a path without its trailing slashes ("rep/" and "rep" are one name). */
+static char *canon_dir(const char *p) {
+  size_t n = strlen(p);
+  while (n > 1 && p[n - 1] == '/') n--;
+  char *t = malloc(n + 1);
+  if (!t) return NULL;
+  memcpy(t, p, n);
+  t[n] = '\0';
+  char *c = canon_name(t);
+  free(t);
+  return c;
+}
+
+/* The output directory of this run that has the canonical name c (a file there would be
+ * renamed onto the directory at commit, after all the work), or NULL. */
+static const char *dir_named(const pf_outset *os, const char *c) {
+  for (int i = 0; i < os->n; i++) {
+    if (!os->it[i].is_dir) continue;
+    char *d = canon_dir(os->it[i].real);
+    const int same = d && strcmp(d, c) == 0;
+    free(d);
+    if (same) return os->it[i].path;
+  }
+  return NULL;
+}
+
 /* Refuses an output that is an input or another output of this run. */
 static int check_new_output(const pf_outset *os, const char *path, const char *real, pf_error *err) {
   const char *in = same_as_input(os, real);
@@ -319,6 +345,8 @@ static int check_new_output(const pf_outset *os, const char *path, const char *r
   char *ca = canon_name(real);
   if (!ca) return pf_seterr(err, PF_ERR_NOMEM, "%s: out of memory", path);
   int rc = PF_OK;
+  const char *d = dir_named(os, ca);
+  if (d) rc = pf_seterr(err, PF_ERR_INVALID, "%s: is already an output directory of this run (%s)", path, d);
   for (int i = 0; i < os->n && rc == PF_OK; i++) {
     if (os->it[i].is_dir) continue;
     char *cb = canon_name(os->it[i].real);
@@ -407,6 +435,24 @@ pf_status pf_outset_dir(pf_outset *os, const char *dir, const char **stage, pf_e
       free(first);
       return pf_seterr(err, PF_ERR_INVALID, "%s: is already an output directory of this run", dir);
     }
+  /* an output file of the same name (--out X --report X) would meet the directory at
+   * commit, after all the work: refused now */
+  char *cd = canon_dir(dir);
+  for (int i = 0; cd && i < os->n; i++) {
+    if (os->it[i].is_dir) continue;
+    char *cf = canon_name(os->it[i].real);
+    const int same = cf && strcmp(cf, cd) == 0;
+    free(cf);
+    if (same) {
+      const int st2 = pf_seterr(err, PF_ERR_INVALID, "%s: is already an output file of this run (%s)", dir,
+                                os->it[i].path);
+      free(cd);
+      free(anc);
+      free(first);
+      return st2;
+    }
+  }
+  free(cd);
   /* the staging directory: inside dir if it exists, else beside its first missing part */
   char *name = malloc(strlen(first) + 32);
   char *tmpl = name ? (sprintf(name, "%s.tmp.XXXXXX", first[0] ? first : "pamfinger"), join_dir(anc, 1, name)) : NULL;

@@ -72,12 +72,13 @@ pf_status pf_outset_input(pf_outset *os, const char *path, pf_error *err);
 /* Registers the output file `path` and creates its stage now (so a missing or read-only
  * directory fails here, with the reason). *stage (owned by os, valid until destroy) is
  * where to write it: "<real path>.tmp.XXXXXX", or the real path itself for a non-regular
- * file. PF_ERR_INVALID if path is an input or already registered, PF_ERR_IO if it
- * cannot be created, PF_ERR_NOMEM. */
+ * file. PF_ERR_INVALID if path is an input or already registered (as a file or as an
+ * output directory), PF_ERR_IO if it cannot be created, PF_ERR_NOMEM. */
 pf_status pf_outset_file(pf_outset *os, const char *path, const char **stage, pf_error *err);
 /* Registers the output directory `dir` (created with its parents at commit if missing)
  * and gives in *stage an empty staging directory on the same file system; every file
- * written there is moved into dir at commit (*.md last). PF_ERR_IO if dir or one of its
+ * written there is moved into dir at commit (*.md last). PF_ERR_INVALID if dir is already
+ * an output directory or an output file of this run; PF_ERR_IO if dir or one of its
  * existing parents is not a directory, or nothing can be created there. */
 pf_status pf_outset_dir(pf_outset *os, const char *dir, const char **stage, pf_error *err);
 /* Moves every staged output into place. Before the first rename it creates the missing

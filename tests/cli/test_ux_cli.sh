@@ -4,7 +4,8 @@
 # no temp file left) instead of the process being killed by SIGXFSZ. A bad option is one
 # usage error (exit 2) that names it and says what is wrong: a missing value is not
 # "unknown option", an abbreviation that fits several options lists them; a single-valued
-# option given twice is refused (the first would be lost silently). `demo` is one
+# option given twice is refused (the first would be lost silently), and so is an output
+# file that is also the output directory. `demo` is one
 # transaction: a part that fails (here the identification, on a broken copy of its data)
 # stops the demo, exit 1 naming the part, and leaves DIR exactly as it was: the earlier
 # parts' reports (which ran fine) are not committed, the old index and reports stay, no
@@ -56,6 +57,17 @@ expect 2 "--save given twice" -- "$PF" params --save a.ini --save b.ini
 expect 2 "--points given twice" -- "$PF" synthesize path --points a.csv --points b.csv
 expect 2 "--input given twice" -- "$PF" sensitivity --input in.csv --input in.csv
 [ -e q.csv ] || [ -e q2.csv ] || [ -e L.ini ] || [ -e a.ini ] && fail "an option given twice wrote output"
+
+# --- an output file and an output directory of the same name: refused before the work
+# (was: the fit ran, then the commit failed with "cannot move into place: Is a directory")
+head -n 2006 "$SRC/datasets/synthetic/steps_noisy.csv" >run.csv
+expect 1 "--report ./o.ini/: is already an output file of this run (o.ini)" -- \
+  "$PF" identify --data run.csv --fit zeta --out o.ini --report ./o.ini/
+grep -q "identification:" out.txt && fail "out = report: the fit ran before the refusal"
+expect 1 "--report y.csv: is already an output file of this run (y.csv)" -- \
+  "$PF" simulate --input in.csv --output y.csv --report y.csv
+[ -e o.ini ] || [ -e y.csv ] && fail "out = report: something was written"
+no_temps "out = report"
 
 # --- an option that would be ignored, a malformed spec: usage errors (exit 2)
 expect 2 "--robust-box needs --robust N with N >= 2" -- "$PF" design --out e.csv --robust-box 1.5
