@@ -115,11 +115,27 @@ static void pair_combo(pf_id_result *res, int i, int j, pf_id_pair *pr) {
   pr->rse_worst = sqrt(lmax) * sqrt(wi * wi + wj * wj) / (mw > 0 ? mw : 1);
 }
 
+/* Fastest angle change over all runs, rad/s (over 10 samples, as the advice measures it). */
+static double max_angle_rate(const id_prob *P) {
+  double mx = 0;
+  for (int k = 0; k < P->nruns; k++) {
+    const pf_run_data *d = P->runs[k].data;
+    for (size_t i = 10; i < d->n; i++)
+      mx = fmax(mx, fabs(d->alpha1_rad[i] - d->alpha1_rad[i - 10]) / (d->time_s[i] - d->time_s[i - 10]));
+  }
+  return mx;
+}
+
 static void flags(const id_prob *P, pf_id_result *res) {
   const pf_id_options *o = P->o;
   const int n = res->n;
+  /* Slow motion only: the flow coefficients trade off along a long valley of near-equal
+   * cost that local intervals cannot see (docs/identify.md, Coverage: 8-s runs of
+   * 0.25-Hz motion put the truth 15-26 s.e. outside intervals the probes passed). */
+  res->slow_motion = max_angle_rate(P) < EDGE_RATE;
   res->corr_limit = o->corr_limit;
   res->rse_limit = o->rse_limit;
+  res->nonlin_limit = o->nonlin_limit;
   res->autocorr_limit = o->autocorr_limit;
   res->npairs = 0;
   for (int j = 0; j < n; j++) {
@@ -140,6 +156,9 @@ static void flags(const id_prob *P, pf_id_result *res) {
     } else {
       f |= PF_ID_FLAG_NOCOV;
     }
+    if (res->nonlin[j] < o->nonlin_limit) f |= PF_ID_FLAG_NONLIN;
+    if (res->slow_motion && res->cov_ok && !strncmp(pf_param_info(res->idx[j])->name, "flow.", 5))
+      f |= PF_ID_FLAG_NONLIN;
     const double tolb = 1e-6 * P->scale[j];
     if (fabs(res->value[j] - res->lo[j]) <= tolb || fabs(res->value[j] - res->hi[j]) <= tolb)
       f |= PF_ID_FLAG_BOUND;
@@ -188,6 +207,16 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
                     pf_param_info(res->idx[j])->name, 100 * res->rse[j], 100 * o->rse_limit);
     if (res->flags[j] & PF_ID_FLAG_BOUND)
       warn = 1, why(res, "%s ended on a bound", pf_param_info(res->idx[j])->name);
+    if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < o->nonlin_limit)
+      warn = 1, why(res, "the interval of %s is too short: towards one end the cost rises by "
+                         "only %.2g x what the linearisation predicts (limit %.2g); the data "
+                         "allow values beyond it", pf_param_info(res->idx[j])->name,
+                    res->nonlin[j], o->nonlin_limit);
+    else if (res->flags[j] & PF_ID_FLAG_NONLIN)
+      warn = 1, why(res, "the interval of %s is not reliable: the runs have only slow motion "
+                         "(no angle change faster than 100 deg/s), where the flow coefficients "
+                         "trade off along a valley the local interval does not see; add fast "
+                         "flexion steps", pf_param_info(res->idx[j])->name);
   }
   res->verdict = failed ? PF_ID_VERDICT_FAILED : warn ? PF_ID_VERDICT_WARNING : PF_ID_VERDICT_OK;
   const size_t l = strlen(res->verdict_msg);

@@ -394,9 +394,11 @@ static int check_options(const pf_id_options *o, pf_error *err) {
     return pf_seterr(err, PF_ERR_INVALID, "input_draws = %d (0..10000), hac_lag = %d (>= 0)",
                      o->input_draws, o->hac_lag);
   if (!(o->misfit_alpha > 0 && o->misfit_alpha < 0.5) || !(o->autocorr_limit > 0) ||
-      !(o->fail_s2_factor > 1) || !(o->fail_range > 1))
+      !(o->fail_s2_factor > 1) || !(o->fail_range > 1) || !(o->nonlin_limit >= 0 && o->nonlin_limit < 1) ||
+      !(o->nonlin_refine > 1))
     return pf_seterr(err, PF_ERR_INVALID, "misfit_alpha in (0, 0.5), autocorr_limit > 0, "
-                                          "fail_s2_factor > 1 and fail_range > 1 expected");
+                                          "fail_s2_factor > 1, fail_range > 1, nonlin_limit in "
+                                          "[0, 1) and nonlin_refine > 1 expected");
   return PF_OK;
 }
 
@@ -645,7 +647,7 @@ static void res_init(pf_id_result *res) {
   memset(res, 0, sizeof *res);
   for (int j = 0; j < PF_ID_MAXP; j++) {
     res->se[j] = res->ci_lo[j] = res->ci_hi[j] = res->rse[j] = res->corr_abs[j] = NAN;
-    res->se_classic[j] = res->input_var_share[j] = NAN;
+    res->se_classic[j] = res->input_var_share[j] = res->nonlin[j] = NAN;
     res->corr_with[j] = -1;
     res->sv_min_dir[j] = NAN;
   }
@@ -732,6 +734,7 @@ static int finish(const id_prob *P, id_lane *L, const double *x, double *r, pf_i
   } else {
     id_sv_diagnostic(J, m, n, res);
     st = id_covariance(P, L, x, J, r, res, err);
+    if (!st) st = id_nonlinearity(P, L, x, J, res, err);
   }
   free(J);
   if (!st) id_diagnose(P, r, res);

@@ -99,6 +99,12 @@ pf_status id_angle_errors(const pf_id_run *runs, int nruns, const pf_id_options 
 pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const double *J,
                   const double *r, pf_id_result *res, pf_error *err);
 
+/* Interval probes (id_nonlin.c): res->nonlin[j], the profiled cost rise at the lower end
+ * of parameter j's interval over the quadratic model's (needs res->cov_ok; NaN otherwise
+ * or with options.nonlin_limit = 0). PF_OK or PF_ERR_NOMEM. */
+pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const double *J,
+                          pf_id_result *res, pf_error *err);
+
 /* Misfit tests, correlated pairs, flags and the overall verdict. */
 void id_diagnose(const id_prob *P, const double *r, pf_id_result *res);
 

@@ -172,6 +172,7 @@ static void estimates_table(pf_report *r, const pf_id_result *res) {
                pf_id_short_name(res->idx[res->corr_with[j]], nm, sizeof nm), res->corr_abs[j]);
     else snprintf(c[8], 160, "determined");
     if (f & PF_ID_FLAG_BOUND) strncat(c[8], "; on a bound", 159 - strlen(c[8]));
+    if (f & PF_ID_FLAG_NONLIN) strncat(c[8], "; interval NOT reliable (see the warnings)", 159 - strlen(c[8]));
     const char *cells[11] = {d->name, d->show_unit, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]};
     pf_table_add_row_str(t, cells);
   }

@@ -94,11 +94,15 @@ char *pf_id_advice(const pf_id_result *res, const pf_id_run *runs, int nruns, in
     if (!c.pmu)
       sb_printf(&s, "the runs have no muscle pressure: a measured pmu_Pa channel observes the "
                     "flow into the muscle");
-    else if (!c.replay)
+    if (c.max_rate < STEP_RATE)
+      sb_printf(&s, "%sthe runs contain only slow motion (fastest angle change %.0f deg/s), "
+                    "where C and b trade off: fast flexion steps (ramps of about 80 ms) drive "
+                    "the flow through its choked and unchoked ranges", c.pmu ? "" : "; ", rate_deg);
+    else if (c.pmu && !c.replay)
       sb_printf(&s, "the runs have a pmu_Pa channel but are closed loop, where the controller "
                     "ties the flow to the force error: open-loop valve commands (--drive replay "
                     "with a designed vref_V) separate the flow coefficients");
-    else
+    else if (c.pmu)
       sb_printf(&s, "the runs have pmu_Pa and replayed commands: commands at several pressure "
                     "levels (choked and unchoked flow) would help");
   } else if (!strncmp(nm, "muscle.", 7)) {
@@ -253,6 +257,16 @@ static void flag_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs, 
       sb_printf(s, "WARNING: %s = %s ended on a bound of [%s, %s]: the bound, not the data, "
                    "determines it and its interval is not meaningful\n", d->name, v, a, b);
     }
+    if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < res->nonlin_limit)
+      sb_printf(s, "WARNING: the 95 %% interval of %s is too short: towards one of its ends the "
+                   "cost, re-fitted over the other parameters, rises by only %.2g x what the "
+                   "linearisation predicts; values beyond it fit almost as well\n", d->name,
+                res->nonlin[j]);
+    else if (res->flags[j] & PF_ID_FLAG_NONLIN)
+      sb_printf(s, "WARNING: the 95 %% interval of %s is not reliable: fitted to slow motion "
+                   "only, the flow coefficients trade off along a valley of near-equal cost "
+                   "that the local interval does not see; what would help: %s\n", d->name,
+                pf_id_advice(res, runs, nruns, j, adv, sizeof adv));
   }
 }
 

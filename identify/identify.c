@@ -211,6 +211,8 @@ void pf_id_default_options(pf_id_options *o) {
   o->autocorr_limit = 0.2;
   o->fail_s2_factor = 10;
   o->fail_range = 1000;
+  o->nonlin_limit = 0.5;
+  o->nonlin_refine = 3;
 }
 
 const char *pf_id_hint(int idx) {

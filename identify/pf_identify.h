@@ -190,6 +190,17 @@ typedef struct pf_id_options {
   double autocorr_limit; /* |lag-1 autocorrelation| of the residuals that warns, def. 0.2 */
   double fail_s2_factor; /* s^2 above this x its expected value: the fit FAILED, def. 10 */
   double fail_range;     /* an estimate beyond start x/÷ this: FAILED (absurd), def. 1000 */
+  double nonlin_limit;   /* an interval at one of whose ends the cost, profiled over the
+                            other parameters, rises by less than this fraction of what the
+                            linearisation predicts is flagged (PF_ID_FLAG_NONLIN, a
+                            warning): the likelihood interval would be >= 1/sqrt(this)
+                            x longer there. Default 0.5 (1.4 x); 0 = no probes (saves 2n
+                            simulations) */
+  double nonlin_refine;  /* an end whose straight-path rise exceeds this x the prediction
+                            is refined by up to 4 Gauss-Newton steps of the other
+                            parameters (the path left a curved valley); default 3 (> 1;
+                            1 = linear): on the rig-like steps runs 1.5 cost 23 % of the
+                            fit's CPU time, 3 costs 16 %, the straight probes alone 6 % */
   pf_id_iter_fn iter_cb; /* may be NULL; called only while the starts run serially */
   void *iter_user;
   pf_id_starts_fn starts_cb; /* may be NULL; progress of parallel starts */
@@ -217,7 +228,12 @@ enum {
   PF_ID_FLAG_RSE = 2,      /* se / |value| > rse_limit */
   PF_ID_FLAG_BOUND = 4,    /* the estimate ended on (within 1e-6 relative of) a bound */
   PF_ID_FLAG_NOCOV = 8,    /* the covariance could not be computed (rank deficient J) */
-  PF_ID_FLAG_ABSURD = 16   /* the estimate left [start / fail_range, start * fail_range] */
+  PF_ID_FLAG_ABSURD = 16,  /* the estimate left [start / fail_range, start * fail_range] */
+  PF_ID_FLAG_NONLIN = 32   /* the interval is not reliable: at one of its ends the profiled
+                              cost rises by less than nonlin_limit x the linearisation's
+                              prediction (res->nonlin), or a flow parameter is fitted to
+                              slow motion only (res->slow_motion), where C and b trade off
+                              along a valley the local interval does not see */
 };
 
 /* Overall verdict of a fit (the CLI maps it to its exit code). */
@@ -296,6 +312,7 @@ typedef struct pf_id_result {
                                    parameter, -1 if n == 1 or no covariance */
   double corr_abs[PF_ID_MAXP];  /* |corr| with it (NaN if none) */
   double corr_limit, rse_limit; /* the thresholds the verdicts used (from the options) */
+  double nonlin_limit;          /* the interval probes' limit used (from the options) */
   double autocorr_limit;        /* |lag-1 autocorrelation| that warned (from the options) */
   long m;                       /* residuals */
   long dof;                     /* m - n */
@@ -326,6 +343,10 @@ typedef struct pf_id_result {
   int hac_lag;                  /* Newey-West lag used (0 with CLASSIC) */
   int input_draws;              /* angle-error realisations used (0: none / unknown) */
   double input_var_share[PF_ID_MAXP]; /* share of each variance due to the angle error */
+  int slow_motion;              /* 1: no run changes the angle faster than 100 deg/s */
+  double nonlin[PF_ID_MAXP];    /* profiled cost rise at the interval's lower-rising end
+                                   over the quadratic model's (1 = linear; 0 = the model
+                                   failed there; NaN = not probed) */
   pf_id_angle_error angle[PF_ID_MAXRUNS];
   int angle_unknown;            /* 1 if some run's encoder step is unknown */
   /* misfit */
