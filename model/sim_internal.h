@@ -89,6 +89,7 @@ struct pf_sim {
   double *t, *a1, *vref; /* input (copies) */
   int has_vref;
   double *ca, *cb, *cc; /* Steffen coefficients per segment (d = a1[i]) */
+  size_t *turn, nturn;  /* the input's turns (simulate.c input_turns), ascending */
   size_t seg;           /* cached segment index for the interpolant */
   pf_geo *geo;          /* per-sample geometry */
   int geo_valid;

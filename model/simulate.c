@@ -122,6 +122,28 @@ static void steffen_coeffs(pf_sim *s) {
   }
 }
 
+/* The turns of a Steffen input: the interior samples where the sampled a1 changes
+ * direction or starts or stops moving (the secants on the two sides differ in sign, or
+ * one of them is 0 and the other not). Steffen's slope there is 0, and a step that
+ * straddles such a sample can step over a whole excursion of a1 that lasts one or two
+ * sample intervals (a quantisation blip of a recorded angle: no stage falls inside it,
+ * and with muscle.volume_change its pressure pulse, 0.1 N on the fingertip, was lost);
+ * steps end on the turns instead (pf_simulate). A smooth motion has a few turns per
+ * period; a noisy one has many, and needs the steps. */
+static void input_turns(pf_sim *s) {
+  s->nturn = 0;
+  for (size_t i = 1; i + 1 < s->n; i++) {
+    const double d0 = s->a1[i] - s->a1[i - 1], d1 = s->a1[i + 1] - s->a1[i];
+    if (d0 * d1 < 0.0 || ((d0 == 0.0) != (d1 == 0.0))) s->turn[s->nturn++] = i;
+  }
+}
+
+/* The time of the first turn after t (INFINITY if none); *k is the search hint. */
+static inline double next_turn(const pf_sim *s, double t, size_t *k) {
+  while (*k < s->nturn && s->t[s->turn[*k]] <= t) ++*k;
+  return *k < s->nturn ? s->t[s->turn[*k]] : INFINITY;
+}
+
 /* ---------------------------------------------------------------- Runge-Kutta pairs */
 
 typedef struct rk_tab {
@@ -424,11 +446,12 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->ca = malloc(n_max * sizeof(double));
     s->cb = malloc(n_max * sizeof(double));
     s->cc = malloc(n_max * sizeof(double));
+    s->turn = malloc(n_max * sizeof(size_t));
     s->geo = malloc(n_max * sizeof(pf_geo));
     s->samp = malloc(n_max * sizeof(pf_samp));
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->geo || !s->samp || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -444,7 +467,7 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
 void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
-  free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc);
+  free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
   free(s->geo); free(s->samp); free(s->buf);
   free(s);
 }
@@ -469,6 +492,7 @@ pf_status pf_sim_set_input(pf_sim *s, size_t n, const double *t, const double *a
   s->has_vref = vref != NULL;
   if (vref) memcpy(s->vref, vref, n * sizeof(double));
   steffen_coeffs(s);
+  input_turns(s);
   s->seg = 0;
   s->geo_valid = 0;
   s->tr.n = 0;
@@ -968,6 +992,7 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   /* A linear interpolant (a replayed V_ref, input.interp = linear) has a kink at every
    * sample: steps end on the samples instead of straddling them. */
   const int knots = s->has_vref || p->input.interp == PF_INTERP_LINEAR;
+  size_t kt = 0; /* the next turn of the input (pf_sim.turn) */
   while (next < s->n) {
     if (s->st.steps + s->st.rejected + s->st.kinks >= max_steps)
       return sliding_diagnosis(&c, &R, n_lim, 1,
@@ -977,9 +1002,10 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
                                err);
     if (R.t + R.h > tend || tend - (R.t + R.h) < 1e-12 * fabs(tend)) R.h = tend - R.t;
     double h_knot = 0.0; /* the step planned before it was cut at a sample (0: not cut) */
-    if (knots && R.t + R.h > s->t[next]) {
+    const double t_cut = knots ? s->t[next] : next_turn(s, R.t, &kt);
+    if (R.t + R.h > t_cut) {
       h_knot = R.h;
-      R.h = s->t[next] - R.t;
+      R.h = t_cut - R.t;
     }
     const double hmin = 1e-13 * fmax(1.0, fabs(R.t));
     if (R.h < hmin)

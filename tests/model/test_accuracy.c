@@ -29,15 +29,21 @@
  * forces of 10-100 N, where a relative tolerance that grows with the pressures (uncapped)
  * missed the promise */
 #define NHIGH 18
-#define NMAX 4001
+/* and the noisy group: a recorded-like angle (slow flexion, Gaussian noise, a 1024-count
+ * encoder's quantisation) at 5 kHz with the muscle's volume change, where steps that
+ * straddled the input's turns stepped over one-sample blips of the angle (up to 0.1 N) */
+#define NNOISY 8
+#define NALL (NCASE + NHIGH + NNOISY)
+#define NMAX 10001
 #define F_TOL 1e-4 /* N: the promise */
 
 static pf_rng rng = {0x9E3779B97F4A7C15ULL}; /* the project's one generator, fixed state */
 static double urand(double a, double b) { return a + (b - a) * pf_rng_uniform(&rng); }
 static double lurand(double a, double b) { return exp(urand(log(a), log(b))); }
 
-/* One of five input families on [0, 2] s at fs Hz: slow flexion, steps with ramps,
- * a sum of sines, a chirp, a hold at the contact angle then a step. */
+/* One of six input families on [0, 2] s at fs Hz: slow flexion, steps with ramps,
+ * a sum of sines, a chirp, a hold at the contact angle then a step, and (kind 5) slow
+ * flexion as an encoder records it: Gaussian noise, quantised to 360/1024 deg. */
 static size_t make_input(int kind, double fs, double *t, double *a) {
   const size_t n = (size_t)(2.0 * fs) + 1;
   const double c = urand(28, 36), A = urand(8, 17), P = urand(1.0, 4.0);
@@ -60,6 +66,11 @@ static size_t make_input(int kind, double fs, double *t, double *a) {
     }
     case 2: d = c + A / 3 * (sin(w[0] * ti + ph[0]) + sin(w[1] * ti + ph[1]) + sin(w[2] * ti + ph[2])); break;
     case 3: d = c + A * sin(2 * PF_PI * (0.5 + 3.0 * ti) * ti); break;
+    case 5: {
+      const double q = 360.0 / 1024, noise = 0.1 * sqrt(-2 * log(urand(0, 1))) * cos(urand(0, 2 * PF_PI));
+      d = q * floor((c - A * cos(2 * PF_PI * ti / P) + noise) / q + 0.5); /* deg */
+      break;
+    }
     default: d = ti < 0.7 ? 20.0 : (ti < 0.8 ? 20.0 + 25.0 * (ti - 0.7) / 0.1 : 45.0); break;
     }
     t[i] = ti;
@@ -113,11 +124,11 @@ int main(void) {
   int worst_case = -1, run = 0;
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   long evals = 0;
-  for (int c = 0; c < NCASE + NHIGH; c++) {
-    const int high = c >= NCASE;
-    const int ctl = c % 3, kind = (c / 3) % 5, replay = high || c % 7 == 6;
+  for (int c = 0; c < NALL; c++) {
+    const int high = c >= NCASE && c < NCASE + NHIGH, noisy = c >= NCASE + NHIGH;
+    const int ctl = c % 3, kind = noisy ? 5 : (c / 3) % 5, replay = high || (!noisy && c % 7 == 6);
     static const double rates[4] = {1000, 500, 2000, 250};
-    const double fs = rates[(c / 2) % 4];
+    const double fs = noisy ? 5000 : rates[(c / 2) % 4];
     pf_params p;
     int st;
     size_t n;
@@ -125,8 +136,9 @@ int main(void) {
     do { /* redraw the rare parameter sets that leave the muscle's length range */
       draw_params(&p, ctl);
       if (high) draw_high(&p);
+      if (noisy) p.muscle.volume_change = 1;
       n = make_input(kind, fs, T, A);
-      const double vtop = urand(4.0, 10.0), fv = lurand(0.5, 10.0); /* V, Hz */
+      const double vtop = high ? urand(4.0, 10.0) : 0.0, fv = high ? lurand(0.5, 10.0) : 0.0; /* V, Hz */
       if (replay && high) /* a sine of valve commands between 0 and vtop */
         for (size_t i = 0; i < n; i++) V[i] = vtop * (0.5 + 0.5 * sin(2 * PF_PI * fv * T[i]));
       else if (replay) /* an open-loop staircase of valve commands, 0 to 8 V */
@@ -157,14 +169,14 @@ int main(void) {
     if (d > worst) { worst = d; worst_case = c; }
     if (!(d <= F_TOL))
       fprintf(stderr, "case %d (%s%s, %s tendon, input %d at %.0f Hz%s): max |F - F_ref| = %.3g N at t = %.4f s\n",
-              c, high ? "high pressure, " : "", ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID",
+              c, high ? "high pressure, " : noisy ? "noisy, " : "", ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID",
               p.linkage.tendon ? "bilateral" : "unilateral", kind, fs, replay ? ", replay" : "", d, T[at]);
     CHECK(d <= F_TOL);
     run++;
   }
   printf("%d cases: worst max |F - F_ref| = %.3g N (case %d), promise %.0e N; %ld RHS evaluations in all\n", run,
          worst, worst_case, F_TOL, evals);
-  CHECK(run == NCASE + NHIGH);
+  CHECK(run == NALL);
   pf_sim_destroy(s);
   pf_sim_destroy(sr);
   PF_TEST_END();
