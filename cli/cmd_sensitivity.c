@@ -56,7 +56,7 @@ static void help(void) {
       "                    to take more than S seconds (default 600);  --force: no limits\n"
       "  --set K=V         override a parameter (repeatable);  -q quiet;  -v verbose;  -h help\n\n"
       "Runs that cannot be simulated are recorded with their reason and excluded (exit 0);\n"
-      "exit 1 if no run could be simulated, 2 for usage errors.\n");
+      "exit 1 if no run could be simulated besides the nominal point, 2 for usage errors.\n");
 }
 
 /* Parses KEY=LO:HI[:N] into sp; usage error messages printed. */
@@ -236,8 +236,8 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'p': pfile = optarg; break;
-    case 'i': in = optarg; break;
+    case 'p': if (cli_once(&c, &pfile, opts, ch)) return CLI_USAGE; break;
+    case 'i': if (cli_once(&c, &in, opts, ch)) return CLI_USAGE; break;
     case 'V':
       if (nvary >= PF_STUDY_MAX_K) return cli_usage_error(&c, "at most %d --vary options", PF_STUDY_MAX_K);
       vary[nvary++] = optarg;
@@ -252,9 +252,9 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
     case 'Y': if (cli_parse_double(&c, "--max-time", optarg, 0, 1e9, CLI_OPEN_LO, &max_s)) return CLI_USAGE; break;
     case 'F': force = 1; break;
     case 'C': if (cli_parse_columns(&c, optarg, &columns)) return CLI_USAGE; break;
-    case 'r': rep = optarg; break;
-    case 'c': csv = optarg; break;
-    case 'M': metric = optarg; break;
+    case 'r': if (cli_once(&c, &rep, opts, ch)) return CLI_USAGE; break;
+    case 'c': if (cli_once(&c, &csv, opts, ch)) return CLI_USAGE; break;
+    case 'M': if (cli_once(&c, &metric, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
     case 'q': c.quiet = 1; c.tty = 0; break;
     case 'v': c.verbose = 1; break;
@@ -323,8 +323,11 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_progress_end(&prog);
   if (rs == PF_ERR_CANCELLED && cli_interrupted()) goto done; /* exit 128 + signal, no output */
   if (rs != PF_OK) { cli_error(&c, "%s", err.msg); goto done; }
-  if (st->nfailed == st->nrun) {
-    cli_error(&c, "none of the %zu runs could be simulated; first reason: %s", st->nrun, st->msg[0]);
+  /* the nominal point (row 0) alone is no study: every varied run failed */
+  if (st->nfailed + (st->nrun > 1 && st->status[0] == PF_OK) == st->nrun) {
+    const int nom = st->nrun > 1 && st->status[0] == PF_OK;
+    cli_error(&c, "none of the %zu runs of the study could be simulated%s; first reason: %s",
+              st->nrun - (size_t)nom, nom ? " (only the nominal point ran)" : "", st->msg[nom]);
     goto done;
   }
   if (st->nfailed) {
