@@ -132,7 +132,7 @@ static int demo_sensitivity(const cli_ctx *c, pf_outset *os, const char *dir, co
                             const char *input, int grid_n) {
   if (!c->quiet) fprintf(stderr, "pamfinger demo: sensitivity study on %s -> %s\n", input, dir);
   pf_params p;
-  static pf_param_origins o;
+  pf_param_origins o;
   if (cli_load_params(c, params, NULL, &p, &o) != CLI_OK) return CLI_FAIL;
   const char *stage = cli_outputs_dir(c, os, "--out", dir);
   if (!stage) return CLI_FAIL;

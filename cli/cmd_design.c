@@ -461,7 +461,7 @@ static void print_result(const dargs *a, const pf_design_result *res, const pf_d
 int cmd_design(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
   cli_init(&c, "design", outer);
-  static dargs a;
+  dargs a;
   memset(&a, 0, sizeof a);
   pf_design_default_options(&a.o);
   a.o.nthreads = CLI_THREADS_DEFAULT;
@@ -482,10 +482,17 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
   pf_outset *os = begin_outputs(&c, &a, &sg);
   if (!os) return CLI_FAIL;
 
-  static pf_design_result res;
-  static pf_design_compare rows[MAXCMP + 2];
-  static char names[MAXCMP + 2][160];
-  static pf_design_verify ver;
+  /* the result, comparison rows and verification (~190 kB) on the heap, owned here */
+  struct design_work {
+    pf_design_result res;
+    pf_design_compare rows[MAXCMP + 2];
+    char names[MAXCMP + 2][160];
+    pf_design_verify ver;
+  } *wk = calloc(1, sizeof *wk);
+  if (!wk) return cli_outputs_end(&c, os, cli_error(&c, "out of memory"));
+  pf_design_result *res = &wk->res;
+  pf_design_compare *rows = wk->rows;
+  pf_design_verify *ver = &wk->ver;
   int nrows = 1, missed = 0;
   double worst = NAN;
   cli_progress pg = {.c = &c, .label = "design: evaluations"};
@@ -493,30 +500,31 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
   a.o.progress_user = &pg;
   cli_debug(&c, "designing for %d parameters: %d levels, %d + %d evaluations, %d robust point(s)", spec.n,
             a.o.levels, a.o.global_evals, a.o.local_evals, a.o.robust);
-  const int st = pf_design_optimize(&base, &spec, &a.o, &res, &err);
+  const int st = pf_design_optimize(&base, &spec, &a.o, res, &err);
   cli_progress_end(&pg);
   rc = st ? cli_error(&c, "%s", err.msg) : CLI_OK;
   if (!rc) {
     rows[0].name = "designed";
-    rows[0].ev = res.ev;
-    rc = compare_rows(&c, &a, &base, &spec, rows, names, &nrows);
+    rows[0].ev = res->ev;
+    rc = compare_rows(&c, &a, &base, &spec, rows, wk->names, &nrows);
   }
-  if (!rc && a.verify) rc = run_verify(&c, &a, &base, &spec, &res, &ver);
+  if (!rc && a.verify) rc = run_verify(&c, &a, &base, &spec, res, ver);
   if (!rc) {
-    if (!res.corr_met && spec.n > 1)
+    if (!res->corr_met && spec.n > 1)
       cli_warn(&c, "no input met the correlation cap %.2f: the closest within the rig limits has |corr| %.4f",
-               a.o.max_corr, res.ev.worst_corr);
-    missed = !res.corr_met && spec.n > 1;
-    worst = res.ev.worst_corr;
-    if (!c.quiet) print_result(&a, &res, rows, nrows, &spec, a.verify ? &ver : NULL);
+               a.o.max_corr, res->ev.worst_corr);
+    missed = !res->corr_met && spec.n > 1;
+    worst = res->ev.worst_corr;
+    if (!c.quiet) print_result(&a, res, rows, nrows, &spec, a.verify ? ver : NULL);
     char cmdline[4096];
     size_t l = (size_t)snprintf(cmdline, sizeof cmdline, "pamfinger");
     for (int i = 0; i < argc && l < sizeof cmdline; i++)
       l += (size_t)snprintf(cmdline + l, sizeof cmdline - l, " %s", argv[i]);
-    pf_design_report_input in = {cmdline, &a.o, &res, rows, nrows, a.verify ? &ver : NULL, a.out};
+    pf_design_report_input in = {cmdline, &a.o, res, rows, nrows, a.verify ? ver : NULL, a.out};
     rc = write_outputs(&c, &a, &sg, &in);
   }
-  pf_design_result_free(&res);
+  pf_design_result_free(res);
+  free(wk);
   rc = cli_outputs_end(&c, os, rc);
   if (rc == CLI_OK) {
     cli_info(&c, "wrote %s", a.out);

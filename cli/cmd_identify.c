@@ -383,7 +383,7 @@ typedef struct id_outcome {
 static int write_outputs(const cli_ctx *c, const id_args *a, int argc, char **argv,
                          const id_outcome *w, const char *out_st, const char *sum_st,
                          const char *rep_st) {
-  static char header[40000];
+  char header[40000];
   pf_error err;
   pf_params fitted = *w->base;
   if (pf_id_apply(w->res, &fitted, &err) != PF_OK) return cli_error(c, "%s", err.msg);
@@ -413,13 +413,20 @@ static int write_outputs(const cli_ctx *c, const id_args *a, int argc, char **ar
 /* Reads the runs, fits, validates, prints; the outputs when the result may be written. */
 static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_id_spec *spec,
                         pf_outset *os, int argc, char **argv) {
-  static pf_run_data rd[MAXFILES], vd[MAXFILES];
-  static pf_id_run runs[MAXFILES], vruns[MAXFILES];
-  static pf_id_quality vq[MAXFILES];
-  static pf_id_result res;
-  static char text[32768];
-  memset(rd, 0, sizeof rd);
-  memset(vd, 0, sizeof vd);
+  /* the runs and the result (~150 kB) live on the heap, owned by this call */
+  struct id_work {
+    pf_run_data rd[MAXFILES], vd[MAXFILES];
+    pf_id_run runs[MAXFILES], vruns[MAXFILES];
+    pf_id_quality vq[MAXFILES];
+    pf_id_result res;
+    char text[32768];
+  } *wk = calloc(1, sizeof *wk);
+  if (!wk) return cli_error(c, "out of memory");
+  pf_run_data *rd = wk->rd, *vd = wk->vd;
+  pf_id_run *runs = wk->runs, *vruns = wk->vruns;
+  pf_id_quality *vq = wk->vq;
+  pf_id_result *resp = &wk->res;
+  char *text = wk->text;
   pf_error err;
   const char *out_st = NULL, *sum_st = NULL, *rep_st = NULL;
   int rc = plan_outputs(c, os, a, &out_st, &sum_st, &rep_st);
@@ -434,35 +441,36 @@ static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_
     a->opt.starts_cb = starts_cb;
     a->opt.starts_user = &pg;
     cli_debug(c, "fitting %d parameter(s) to %d run(s), %d start(s)", spec->n, a->ndata, a->opt.starts);
-    const int st = pf_identify(runs, a->ndata, spec, &a->opt, &res, &err);
+    const int st = pf_identify(runs, a->ndata, spec, &a->opt, resp, &err);
     cli_progress_end(&pg.p);
     a->opt.iter_cb = NULL;
     a->opt.starts_cb = NULL;
-    if (st != PF_OK || pf_id_validate(&res, vruns, a->nval, &a->opt, vq, &err) != PF_OK)
+    if (st != PF_OK || pf_id_validate(resp, vruns, a->nval, &a->opt, vq, &err) != PF_OK)
       rc = cli_error(c, "%s", err.msg);
   }
   if (!rc) {
-    pf_id_summary_text(&res, runs, a->ndata, text, sizeof text);
-    print_results(c, text, &res, vd, vq, a->nval);
-    if (pf_id_check_result(&res, a->min_fit, &err) != PF_OK) rc = cli_error(c, "%s", err.msg);
+    pf_id_summary_text(resp, runs, a->ndata, text, sizeof wk->text);
+    print_results(c, text, resp, vd, vq, a->nval);
+    if (pf_id_check_result(resp, a->min_fit, &err) != PF_OK) rc = cli_error(c, "%s", err.msg);
   }
   if (!rc) {
-    if (res.verdict == PF_ID_VERDICT_WARNING)
+    if (resp->verdict == PF_ID_VERDICT_WARNING)
       cli_warn(c, "the fit has warnings (see above): use its numbers with care");
-    const id_outcome w = {&res, runs, vruns, vq, base, text};
+    const id_outcome w = {resp, runs, vruns, vq, base, text};
     rc = write_outputs(c, a, argc, argv, &w, out_st, sum_st, rep_st);
   }
   for (int k = 0; k < MAXFILES; k++) {
     pf_run_free(&rd[k]);
     pf_run_free(&vd[k]);
   }
+  free(wk);
   return rc;
 }
 
 int cmd_identify(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
   cli_init(&c, "identify", outer);
-  static id_args a;
+  id_args a;
   memset(&a, 0, sizeof a);
   a.min_fit = 10.0;
   pf_id_default_options(&a.opt);
@@ -472,7 +480,7 @@ int cmd_identify(int argc, char **argv, pf_outset *outer) {
   if (rc != CLI_OK || help_shown) return rc;
 
   pf_params base;
-  static pf_param_origins origins;
+  pf_param_origins origins;
   if (cli_load_params(&c, a.pfile, &a.sets, &base, &origins) != CLI_OK) return CLI_FAIL;
   pf_id_spec spec;
   if (make_spec(&c, &a, &base, &spec) != CLI_OK) return CLI_USAGE;

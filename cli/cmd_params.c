@@ -50,7 +50,7 @@ int cmd_params(int argc, char **argv, pf_outset *outer) {
   }
   if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
   pf_params p;
-  static pf_param_origins o;
+  pf_param_origins o;
   if (cli_load_params(&c, file, &sets, &p, &o) != CLI_OK) return CLI_FAIL;
   pf_outset *os = save ? cli_outputs_begin(&c) : NULL;
   const char *stage = NULL;

@@ -287,7 +287,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
     return cli_usage_error(&c, "--method grid needs exactly two --vary parameters (got %d)", k);
 
   pf_params p;
-  static pf_param_origins o;
+  pf_param_origins o;
   if (cli_load_params(&c, pfile, &sets, &p, &o) != CLI_OK) return CLI_FAIL;
   pf_error err;
   pf_run_data run;

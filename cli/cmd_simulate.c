@@ -79,7 +79,7 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
   if (!out && !rep) return cli_usage_error(&c, "--output OUT.csv (or --report DIR) is required");
 
   pf_params p;
-  static pf_param_origins o;
+  pf_param_origins o;
   if (cli_load_params(&c, pfile, &sets, &p, &o) != CLI_OK) return CLI_FAIL;
   /* every output is checked before the work and committed together at the end */
   pf_outset *os = cli_outputs_begin(&c);

@@ -342,7 +342,7 @@ static int run_path(cli_ctx *c, const path_args *a, const pf_pathsyn_options *o,
   if (a->rep && !(rep_st = cli_outputs_dir(c, os, "--report", a->rep))) goto done;
   pf_pathsyn_result res;
   pf_error err;
-  static double theta[PF_PS_MAXPOINTS];
+  double theta[PF_PS_MAXPOINTS];
   cli_progress pg = {.c = c, .label = "synthesize path: starts"};
   int st = pf_pathsyn_run_ex(prob, o, &res, theta, progress_path, &pg, &err);
   cli_progress_end(&pg);
@@ -392,8 +392,8 @@ int cli_synth_path(cli_ctx *c, int argc, char **argv) {
   int st = parse_path_args(c, argc, argv, &a, &o);
   if (st < 0) return CLI_OK; /* --help */
   if (st) return st;
-  static path_pts pts;
-  pts.unit[0] = 0;
+  path_pts pts;
+  memset(&pts, 0, sizeof pts);
   if ((st = read_points(c, a.pts, &pts))) return st;
   const char *unit = a.unit ? a.unit : pts.unit[0] ? pts.unit : "units";
   if (a.prescribed < 0) a.prescribed = pts.has_theta;

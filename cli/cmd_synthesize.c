@@ -640,7 +640,7 @@ int cmd_synthesize(int argc, char **argv, pf_outset *outer) {
   if (mode < 0) return cli_usage_error(&c, "unknown sub-command '%s' (finger, evaluate, path)", sub);
   if (mode == 2) { c.cmd = "synthesize path"; return cli_synth_path(&c, argc - 1, argv + 1); }
   c.cmd = mode ? "synthesize evaluate" : "synthesize finger";
-  static syn_args a;
+  syn_args a;
   memset(&a, 0, sizeof a);
   a.drule = -1;
   a.objective = PF_SYN_OBJ_RANGE;
@@ -660,9 +660,9 @@ int cmd_synthesize(int argc, char **argv, pf_outset *outer) {
   pf_finger fg;
   if ((r = syn_finger(&c, &a, &fg, label, sizeof label)) != CLI_OK) return r;
   pf_params bp;
-  static pf_param_origins orig;
+  pf_param_origins orig;
   if (cli_load_params(&c, a.base, &a.sets, &bp, &orig) != CLI_OK) return CLI_FAIL;
-  static pf_syn_problem pr;
+  pf_syn_problem pr;
   if ((r = syn_problem(&c, &a, &fg, &bp, &pr)) != CLI_OK) return r;
   if (mode == 1) {
     /* the evaluated file is also the base (its object is taken as already mapped onto

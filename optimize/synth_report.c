@@ -53,7 +53,7 @@ static void add_verdict(pf_report *r, const pf_syn_problem *prob, const pf_syn_e
 
 static void add_dimensions(pf_report *r, const pf_params *p, const pf_syn_result *res) {
   pf_report_heading(r, 2, "Dimensions (like the paper's Table 1)");
-  static const char *hd[4] = {"parameter", "value", "unit", "bound"};
+  static const char *const hd[4] = {"parameter", "value", "unit", "bound"};
   pf_table *t = pf_table_create(4, hd);
   struct { const char *n; double v, sc; const char *u; int var; } dims[] = {
       {"l1", p->linkage.l1, 1e-3, "mm", PF_SYN_L1}, {"l2", p->linkage.l2, 1e-3, "mm", PF_SYN_L2},
@@ -124,7 +124,7 @@ static void add_assembly_note(pf_report *r, const pf_params *p, const pf_syn_eva
 
 static void add_performance(pf_report *r, const pf_syn_eval *ev, double rmse_sim) {
   pf_report_heading(r, 2, "What the device does");
-  static const char *hd[3] = {"quantity", "value", "meaning"};
+  static const char *const hd[3] = {"quantity", "value", "meaning"};
   pf_table *t = pf_table_create(3, hd);
   char b[10][64];
   const size_t n = sizeof b[0];
@@ -158,7 +158,7 @@ static void add_performance(pf_report *r, const pf_syn_eval *ev, double rmse_sim
 
 static void add_margins(pf_report *r, const pf_syn_problem *prob, const pf_syn_eval *ev) {
   pf_report_heading(r, 2, "Constraint margins (>= 0 satisfied)");
-  static const char *hm[5] = {"constraint", "margin", "unit", "status", "definition"};
+  static const char *const hm[5] = {"constraint", "margin", "unit", "status", "definition"};
   pf_table *t = pf_table_create(5, hm);
   for (int k = 0; k < PF_SYN_NCON; k++) {
     char v[64];
