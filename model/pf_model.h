@@ -439,7 +439,9 @@ pf_status pf_sim_set_sensitivities(pf_sim *s, int np, const int *param_idx, pf_e
  * pf_sim_set_* on s. */
 const double *pf_sim_sensitivity(const pf_sim *s, int output, int j);
 
-/* The trace of the last successful pf_simulate (n = 0 before). */
+/* The trace of the last successful pf_simulate (n = 0 before). Its arrays belong to s and
+ * are read-only (the columns that do not depend on the state are written once per input
+ * and parameter cache, not per run); the pointers stay the same for the life of s. */
 const pf_trace *pf_sim_trace(const pf_sim *s);
 const pf_sim_stats *pf_sim_get_stats(const pf_sim *s);
 

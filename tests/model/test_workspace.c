@@ -6,7 +6,8 @@
  * that simulating the changed model is bit-identical (every trace column, the statistics,
  * or the same error) to a fresh workspace, and that going back to the nominal model
  * reproduces the first nominal run bit for bit, also after a linkage whose cache refill
- * fails half-way (it assembles only part of the input). It also checks that the change was seen
+ * fails half-way (it assembles only part of the input), and that a new input on the
+ * reused workspace gives a fresh workspace's trace. It also checks that the change was seen
  * at all (the force trace moved) for every entry that can affect the simulation.
  *
  * pf_sim_set_input_near (an encoder-size change of the angles, the geometry carried over
@@ -220,6 +221,21 @@ int main(void) {
   CHECK_STR_CONTAINS(reused.msg, "cannot be assembled");
   simulate(&p0, s, &nom2);
   CHECK(same(&nom, &nom2));
+  /* a new input on the reused workspace (other angles and times): every trace column,
+   * also those written with the caches rather than per run (time, alpha1, l5, stroke,
+   * angles), is that of a fresh workspace */
+  static double T2[N], A2[N];
+  for (int i = 0; i < N; i++) {
+    T2[i] = 0.5 + 1.1e-3 * i;
+    A2[i] = A[i] + RAD(3) * sin(1e-3 * i);
+  }
+  pf_sim *s3 = pf_sim_create(N, &err);
+  CHECK(s3 && pf_sim_set_input(s, N, T2, A2, NULL, &err) == PF_OK &&
+        pf_sim_set_input(s3, N, T2, A2, NULL, &err) == PF_OK);
+  simulate(&p0, s, &reused);
+  simulate(&p0, s3, &fresh);
+  CHECK(reused.status == PF_OK && same(&reused, &fresh) && !same(&reused, &nom));
+  pf_sim_destroy(s3);
   CHECK(tried >= pf_param_count() - 1);
   pf_sim_destroy(s);
   pf_sim_destroy(s2);
