@@ -201,6 +201,9 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
                            "estimate", pf_param_info(res->idx[j])->name, v, o->fail_range, s);
     }
   if (res->misfit) warn = 1, why(res, "the model does not fit the data well (misfit warnings)");
+  if (res->misfit & PF_ID_MISFIT_AUTOCORR) /* a model error or coloured sensor noise */
+    why(res, "serially correlated residuals: the intervals may be too narrow (about 85-90 %% "
+             "coverage with force noise correlated over 5-50 ms)");
   for (int j = 0; j < res->n; j++) {
     if (res->flags[j] & PF_ID_FLAG_RSE)
       warn = 1, why(res, "%s is not determined (rel. s.e. %.3g %% > %.0f %%)",

@@ -131,8 +131,13 @@ static void misfit_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs
     if (fabs(mf->lag1) > res->autocorr_limit)
       sb_printf(s, "WARNING: misfit: %s: force residuals are serially correlated: lag-1 "
                    "autocorrelation %.3f (Durbin-Watson %.3f, Ljung-Box Q = %.4g over %d lags, "
-                   "p = %.2g) above %.2f: structure the model does not reproduce\n",
-                b, mf->lag1, mf->dw, mf->ljung_box, mf->lb_lags, mf->lb_p, res->autocorr_limit);
+                   "p = %.2g) above %.2f: structure the model does not reproduce, or coloured "
+                   "sensor noise. The intervals allow for the correlation (Newey-West, lag %d "
+                   "samples) but may still be too narrow: with force noise correlated over "
+                   "5-50 ms they held the truth in about 85-90 %% of runs, not 95 %% "
+                   "(docs/identify.md)\n",
+                b, mf->lag1, mf->dw, mf->ljung_box, mf->lb_lags, mf->lb_p, res->autocorr_limit,
+                res->hac_lag);
     if (mf->edge_ratio > mf->edge_limit)
       sb_printf(s, "WARNING: misfit: %s: residuals within 100 ms after the input's steps are "
                    "%.3g x larger (RMS) than elsewhere (limit %.3g, %ld samples): the transients "

@@ -24,7 +24,7 @@
 static const double rig_truth[6] = {1.22e6, 1.44, 1.35, 112.0, 4.1e-9, 0.35};
 
 /* Table 1 with rig_truth and the contact at 20 deg. */
-static void rig_truth_params(pf_params *p) {
+static inline void rig_truth_params(pf_params *p) {
   pf_default_params(p);
   p->muscle.E = rig_truth[0];
   p->muscle.n_i = rig_truth[1];
@@ -36,7 +36,7 @@ static void rig_truth_params(pf_params *p) {
 }
 
 /* Moves the six fitted parameters of p 5..15 % off, either side (12 draws of rng). */
-static void rig_start_off(gsl_rng *rng, pf_params *p) {
+static inline void rig_start_off(gsl_rng *rng, pf_params *p) {
   double *pp[6] = {&p->muscle.E, &p->muscle.n_i, &p->valve.zeta, &p->valve.omega_n, &p->flow.C,
                    &p->flow.b};
   for (int j = 0; j < 6; j++)
@@ -49,7 +49,7 @@ typedef void (*rig_angle_fn)(gsl_rng *rng, const double *t, size_t n, double *a)
 /* One recording of dur_s at 1 kHz into d (arrays allocated here, freed by pf_run_free),
  * simulated with the parameters *truth (NULL: rig_truth_params). Returns the
  * simulation's status. */
-static int rig_recording(const pf_params *truth, rig_angle_fn angle, double dur_s, double enc_deg,
+static inline int rig_recording(const pf_params *truth, rig_angle_fn angle, double dur_s, double enc_deg,
                          unsigned long seed, const char *name, pf_run_data *d) {
   gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
   gsl_rng_set(rng, seed);
@@ -92,7 +92,7 @@ static int rig_recording(const pf_params *truth, rig_angle_fn angle, double dur_
 
 /* Fits all six to recording d from the start in *start (default options, the encoder
  * step enc_deg given); res and err as pf_identify (the error is printed). */
-static int rig_fit(const pf_run_data *d, const pf_params *start, double enc_deg,
+static inline int rig_fit(const pf_run_data *d, const pf_params *start, double enc_deg,
                    pf_id_result *res, pf_error *err) {
   pf_id_run run;
   memset(&run, 0, sizeof run);
