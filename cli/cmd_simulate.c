@@ -114,6 +114,9 @@ int cmd_simulate(int argc, char **argv) {
              p.linkage.alpha_max * 180 / PF_PI);
   cli_debug(&c, "%zu samples, %ld steps (%ld rejected), %ld right-hand-side evaluations%s",
             tr->n, st->steps, st->rejected, st->rhs_evals, vref ? ", V_ref replayed" : "");
+  if (st->slides)
+    cli_debug(&c, "the command slid along a valve limit %ld times, %.6g s in all (docs/model.md section 5)",
+              st->slides, st->slide_s);
   if (out) {
     const char *names[3];
     const double *cols[3];

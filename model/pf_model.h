@@ -343,6 +343,8 @@ double *pf_trace_col(const pf_trace *tr, int c);
 typedef struct pf_sim_stats {
   long rhs_evals, steps, rejected;
   long kinks;              /* steps shortened to end just past a kink of the model */
+  long slides;             /* intervals sliding along a valve limit (docs/model.md section 5) */
+  double slide_s;          /* their total duration, s */
   double first_outside_t;  /* first time a1 left [alpha_min, alpha_max], s; NaN if never */
   double outside_a1;       /* a1 there, rad */
 } pf_sim_stats;

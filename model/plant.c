@@ -244,6 +244,13 @@ static void direct_terms(const ctx *c, const lin *L, sp_id id, const geo_dir *g,
 
 #undef IS
 
+/* The controller output's derivative along a direction with error derivative de and
+ * filtered-derivative rate dde. */
+static inline double tangent_du(const pf_params *p, const tan_direct *d, const double *S, double de,
+                                double dde) {
+  return p->controller.Kp * de + p->controller.Ki * S[3] + p->controller.Kd * dde + d->du;
+}
+
 /* One direction through the chain: the state part through the coefficients pf__linearize
  * computed once for all directions (F moves with P_mu only, the flow with p1 and P_mu),
  * plus the direction's direct terms. */
@@ -259,7 +266,7 @@ static inline __attribute__((always_inline)) double tangent(const ctx *c, const 
   if (de_out) *de_out = de;
   if (!df) return dF;
   const double dde = (de - S[4]) * m->inv_Tf + d.dde;
-  const double du = p->controller.Kp * de + p->controller.Ki * S[3] + p->controller.Kd * dde + d.du;
+  const double du = tangent_du(p, &d, S, de, dde);
   df[0] = S[1];
   df[1] = L->wKl * du - m->wn2 * S[0] - m->two_zwn * S[1] + d.df1;
   df[2] = L->a20 * S[0] + L->a22 * S[2] + d.df2;
@@ -272,6 +279,13 @@ double pf__tangent(const ctx *c, const lin *L, sp_id id, const geo_dir *g, const
                    double *df, double *de_out) {
   static const double zero[NY] = {0};
   return tangent(c, L, id, g, S ? S : zero, df, de_out);
+}
+
+double pf__tangent_u(const ctx *c, const lin *L, sp_id id, const geo_dir *g, const double *S) {
+  tan_direct d;
+  direct_terms(c, L, id, g, 1, &d);
+  const double de = d.dFref - (L->cF * S[2] + d.dF);
+  return tangent_du(&c->m->p, &d, S, de, (de - S[4]) * c->m->inv_Tf + d.dde);
 }
 
 void pf__tangents(const ctx *c, const lin *L, const double *restrict S, double *restrict dS,

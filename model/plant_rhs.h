@@ -1,7 +1,7 @@
 /*
  * plant_rhs.h: the right-hand side of the dynamic plant (docs/model.md sections 3-9) and
  * the outputs at a sample, as inline functions for the integrator (simulate.c includes
- * this, and only it): the hot path pays no call, and the compiler sees the constant
+ * this, and slide.c for the sliding mode): the hot path pays no call, and the compiler sees the constant
  * arguments (no switching functions wanted, no record escaping). The derivatives for the
  * forward sensitivities stay in plant.c. Not installed, not public.
  *

@@ -72,6 +72,17 @@ typedef struct geo_dir {
   double kF, kW1, l5, dl5_da;
 } geo_dir;
 
+/* What the test hook (pf__sim_set_slide_hook) sees after every accepted step that slides
+ * along a valve limit: the end of the step, the side (-1 V_min, +1 V_max) and its limit,
+ * the command recomputed from the projected state, z_I, e, and the equivalent control
+ * lambda = h0 / (h0 + h1) there; last = 1 on the step that ends the sliding (lambda is
+ * then just outside [0, 1]). */
+typedef struct pf__slide_obs {
+  double t, vlim, u, zI, e, lambda;
+  int side, last;
+} pf__slide_obs;
+typedef void (*pf__slide_fn)(const pf__slide_obs *o, void *user);
+
 struct pf_sim {
   size_t nmax, n;
   double *t, *a1, *vref; /* input (copies) */
@@ -99,6 +110,8 @@ struct pf_sim {
   int sens_valid;
   pf_sim_cancel_fn cancel; /* may be NULL: asked after every accepted step */
   void *cancel_user;
+  pf__slide_fn slide_hook; /* tests: may be NULL (pf__sim_set_slide_hook) */
+  void *slide_user;
 };
 
 /* Everything plant() used at one evaluation: values, branch choices and the partial
@@ -130,7 +143,25 @@ typedef struct ctx {
   double err_l;
   int err_what;
   long nrhs;
+  int slide; /* sliding along a valve limit (slide.c): -1 V_min, +1 V_max, 0 not */
 } ctx;
+
+/* The sliding mode of the anti-windup switch (slide.c; docs/model.md section 5), for
+ * the integrator; the side is c->slide. pf__slide_eval: the right-hand side (and the
+ * sensitivities', and with g != NULL the switching functions, whose g[2], g[3] are
+ * then h0, h1: sliding lasts while both are positive). pf__slide_project: z_I (y[3])
+ * and its sensitivities (S may be NULL) onto the constraint u = V_lim; o (may be NULL)
+ * receives all of pf__slide_obs but lambda, u recomputed from the result. Both return
+ * PF_OK or a status recorded in c. */
+pf_status pf__slide_eval(ctx *c, double t, const double *y, double *dy, const double *S, double *dS,
+                         double *g);
+pf_status pf__slide_project(ctx *c, double t, double *y, double *S, pf__slide_obs *o);
+/* The side (-1 V_min, +1 V_max) on which (t, y) slides, with lambda (may be NULL), or
+ * 0 (also where the plant cannot be evaluated); (t, y) must be close enough to the
+ * limit that holding V_ref there moves the valve pressure by at most dp_tol (Pa). */
+int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *lambda);
+/* The limit V_lim of side c->slide, V. */
+double pf__slide_vref(const ctx *c);
 
 /* pf__plant, pf__rhs, pf__plant_sample: the right-hand side and the outputs at a sample,
  * inline in plant_rhs.h (included by simulate.c). */
@@ -144,6 +175,9 @@ void pf__linearize(const pf_model *m, lin *L);
  * receives that of e. */
 double pf__tangent(const ctx *c, const lin *L, sp_id id, const geo_dir *g, const double *S,
                    double *df, double *de_out);
+/* The derivative of the controller output u along (S, e_id) at L (the du inside
+ * pf__tangent), for the projection onto a sliding constraint. */
+double pf__tangent_u(const ctx *c, const lin *L, sp_id id, const geo_dir *g, const double *S);
 /* pf__tangent for every sensitivity set on c->s at once (S_j at S + NY j): dS (may be
  * NULL) receives df, dF (may be NULL, np entries) the derivatives of F. */
 void pf__tangents(const ctx *c, const lin *L, const double *restrict S, double *restrict dS,
@@ -158,6 +192,8 @@ void pf__alpha_dir(const pf_model *m, pf_sim *s, size_t k, geo_dir *g);
  * the sensitivities set on s, with s's input and geometry. J and fth may be NULL. */
 pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, double *f, double *J,
                 double *fth, pf_error *err);
+/* For tests: fn (NULL: off) is called with user after every accepted sliding step. */
+void pf__sim_set_slide_hook(pf_sim *s, pf__slide_fn fn, void *user);
 /* a1-derivatives of the RHS kinematics at a1 by central differences. Returns 1, or 0 if a
  * neighbour does not assemble (d is then not usable). */
 int pf__kin_deriv(const pf_model *m, double a1, pf_kin *d);

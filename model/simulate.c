@@ -12,13 +12,18 @@
  * input knots and interpolating the state at the sample times. The per-sample geometry
  * (a function of a1 and the linkage only) is cached in the pf_sim and reused while the
  * linkage and the input are unchanged, which is the common case in fits and sweeps.
+ * A closed loop with an integral term can slide along a valve limit (the anti-windup
+ * switch, docs/model.md section 5): the step loop then switches to the sliding mode of
+ * slide.c and back (slide_update); it is compiled separately for loops without an
+ * integral term, which carry none of it.
  *
  * Forward sensitivities (pf_sim_set_sensitivities): S_j = dy/dtheta_j obeys
  * dS_j/dt = df/dy S_j + df/dtheta_j (plant.c) and is integrated with the same stages and
  * steps as the state; the error control looks at the state only, so the state, and
  * every output, is bit-identical with and without sensitivities. Since the same explicit
  * Runge-Kutta formulas are applied to the linear sensitivity system, S_j is the exact
- * derivative of the discrete solution for the accepted step sequence.
+ * derivative of the discrete solution for the accepted step sequence (while sliding,
+ * z_I's sensitivities are projected onto the sliding constraint, as z_I itself).
  *
  * All mutable state lives in the pf_sim; the pf_model is only read.
  */
@@ -38,11 +43,6 @@
  * fraction of its length past the estimated kink. */
 #define PF_KINK_TRIES 3
 #define PF_KINK_EPS 1e-3
-/* Diagnosis of a failed run (sliding_diagnosis): it blames a sliding motion along a valve
- * limit when at least 1 in PF_SLIDE_SHARE shortened or rejected steps crossed a limit and
- * the command sits within PF_SLIDE_BAND of the valve range of it. */
-#define PF_SLIDE_SHARE 10.0
-#define PF_SLIDE_BAND 1e-3
 /* The state components, for messages. */
 static const char *const state_names[NY] = {
     "valve output pressure p1", "rate of the valve output pressure dp1/dt",
@@ -70,9 +70,14 @@ static double force_per_pressure(const pf_model *m, const pf_sim *s) {
  * p1 by dp 2 zeta / omega_n, so q1's nominal is P_N 2 zeta omega_n (P_N omega_n for an
  * underdamped valve, zeta < 1/2, where the peak of the p1 response sets it). z_I: the
  * integral that moves the valve command by P_N / K_V (P_N / (K_V Ki)), z_D likewise
- * through Kd / Tf (at most 1 in their own units). The relative part acts on gauge
- * pressures (off = p_atm for P_mu). */
-static void error_scales(const pf_model *m, const pf_sim *s, double *atol, double *off) {
+ * through Kd / Tf (at most 1 in their own units). The relative part (rtol_i) acts on
+ * gauge pressures (off = p_atm for P_mu), not on z_I when it drives the command
+ * (Ki > 0): the size of the integral is the offset the controller has built up, not a
+ * scale of its error; a relative tolerance on it lets the command err by rtol Ki |z_I|
+ * (5e-6 V, 0.5 Pa at the valve, for a few volts of integral action), which a strong
+ * integral loop amplifies: 1.2e-4 N on datasets/steps.csv with Ki = 20 V/(N s), 4e-5 N
+ * without it (docs/model.md section 9). */
+static void error_scales(const pf_model *m, const pf_sim *s, double *atol, double *off, double *rtol) {
   const pf_params *p = &m->p;
   const double dFdP = force_per_pressure(m, s);
   double PN = dFdP > 0.0 ? 1.0 / dFdP : 1e5;
@@ -85,6 +90,7 @@ static void error_scales(const pf_model *m, const pf_sim *s, double *atol, doubl
   for (int i = 0; i < NY; i++) {
     atol[i] = p->solver.atol * nominal[i];
     off[i] = i == 2 ? p->environment.p_atm : 0.0;
+    rtol[i] = i == 3 && Ki > 0.0 ? 0.0 : p->solver.rtol;
   }
 }
 
@@ -178,7 +184,8 @@ static inline void hermite_state(double th, double h, const double *restrict y0,
 /* Where, as a fraction of the step, the first switching function changes sign (linear
  * interpolation between the step's ends); 2 if none does. A value within a rounding-size
  * band of zero has no side: an input that rests exactly on the contact angle, or a step
- * that already ends at a kink, needs no retry. Bands: N, rad, V, V, Pa, Pa, ratio. */
+ * that already ends at a kink, needs no retry. Bands: N, rad, V, V (h0, h1 in V/s while
+ * sliding), Pa, Pa, ratio. */
 static double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
   double th = 2.0;
@@ -190,11 +197,14 @@ static double kink_fraction(const double *g0, const double *g1) {
   return th;
 }
 
-/* A step attempt whose switching functions g[2] = u - V_min or g[3] = u - V_max change
- * sign: the valve command crosses a limit (where the anti-windup switch of docs/model.md
- * section 5 sits). Only counted, for the diagnosis of a failed run. */
-static int crosses_valve_limit(const double *g0, const double *g1) {
-  return g0[2] * g1[2] < 0.0 || g0[3] * g1[3] < 0.0;
+/* A step that ends near a valve limit (g[2] = u - V_min, g[3] = u - V_max), where the
+ * anti-windup switch of docs/model.md section 5 sits and a sliding mode may start
+ * (slide_update): the command is at most this step's change of it away from the limit,
+ * or crossed it. The error estimate rejects most attempts whose stages straddle the
+ * switch (z_I's rate jumps there), so a sliding solution shows up as accepted steps
+ * that approach the limit without crossing it, as well as steps that cross it. */
+static int near_valve_limit(const double *g0, const double *g1) {
+  return fabs(g1[2]) <= fabs(g1[2] - g0[2]) || fabs(g1[3]) <= fabs(g1[3] - g0[3]);
 }
 
 /* en^(-1/3) for en in (0, 1e10]: a bit-level first guess refined by three Newton steps
@@ -347,6 +357,12 @@ static inline __attribute__((always_inline)) int eval(ctx *c, double t, const do
   if (st == PF_OK && g) memcpy(g, L.g, sizeof L.g);
   if (st != PF_OK) return st;
   return sens_rhs(c, &L, S, dS);
+}
+
+/* eval, or the sliding mode's right-hand side while the command slides along a limit. */
+static int eval_mode(ctx *c, double t, const double *y, double *dy, const double *S, double *dS,
+                     double *g) {
+  return c->slide ? (int)pf__slide_eval(c, t, y, dy, S, dS, g) : eval(c, t, y, dy, S, dS, g);
 }
 
 /* Output sensitivities at sample k from the point L (outputs evaluated there). */
@@ -721,11 +737,11 @@ static int bs32_stages(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
-/* The stages of one step of size h from (t, y): y1 = y(t + h) into R, stage derivatives
- * into K / KS. PF_OK or the status of a stage that left the model's domain. */
-static int rk_stages(ctx *c, rk_run *R) {
+/* The stages of one step of size h from (t, y) with any pair, in either mode (sliding:
+ * eval_mode): y1 = y(t + h) into R, stage derivatives into K / KS. PF_OK or the status
+ * of a stage that left the model's domain. */
+static int rk_stages_any(ctx *c, rk_run *R) {
   const rk_tab *tb = R->tb;
-  if (tb == &BS32) return bs32_stages(c, R);
   const double h = R->h;
   for (int j = 1; j < tb->stages; j++) {
     for (int i = 0; i < NY; i++) {
@@ -734,8 +750,8 @@ static int rk_stages(ctx *c, rk_run *R) {
       R->ytmp[i] = R->y[i] + h * acc;
     }
     if (R->nS) sens_stage(tb, R, j);
-    const int st = eval(c, R->t + tb->c[j] * h, R->ytmp, R->K[j], R->Stmp, R->KS + j * R->nS,
-                        j == tb->stages - 1 ? R->g1 : NULL);
+    const int st = eval_mode(c, R->t + tb->c[j] * h, R->ytmp, R->K[j], R->Stmp, R->KS + j * R->nS,
+                             j == tb->stages - 1 ? R->g1 : NULL);
     if (st != PF_OK) return st;
   }
   /* FSAL: the last stage is evaluated at y1 */
@@ -744,9 +760,15 @@ static int rk_stages(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
+/* rk_stages_any outside the sliding mode, with the 3(2) pair written out. */
+static int rk_stages(ctx *c, rk_run *R) {
+  return R->tb == &BS32 ? bs32_stages(c, R) : rk_stages_any(c, R);
+}
+
 /* Weighted max norm of the embedded error estimate of the state: each component over its
- * tolerance atol_i + rtol max(|y_i - off_i|, |y1_i - off_i|). */
-static double rk_error(const rk_run *R, const double *atol, const double *off, double rtol) {
+ * tolerance atol_i + rtol_i max(|y_i - off_i|, |y1_i - off_i|). */
+static inline __attribute__((always_inline)) double rk_error(const rk_run *R, const double *atol,
+                                                             const double *off, const double *rtol) {
   const rk_tab *tb = R->tb;
   double en = 0.0, E[NY];
   if (tb == &BS32) /* the hot path: no coefficient loop */
@@ -761,7 +783,7 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, d
   for (int i = 0; i < NY; i++) {
     const double e = E[i] * R->h;
     const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
-    const double sc = atol[i] + rtol * (a0 > a1 ? a0 : a1);
+    const double sc = atol[i] + rtol[i] * (a0 > a1 ? a0 : a1);
     const double r = fabs(e) / sc;
     if (r > en) en = r;
   }
@@ -770,7 +792,8 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, d
 
 /* After an accepted step to t + h: the outputs at the samples it covers, then the step
  * becomes the new starting point. */
-static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
+static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, size_t *next,
+                                                           pf_error *err) {
   pf_sim *s = c->s;
   const rk_tab *tb = R->tb;
   const double tn = R->t + R->h;
@@ -807,43 +830,136 @@ static int rk_accept(ctx *c, rk_run *R, size_t *next, pf_error *err) {
   return PF_OK;
 }
 
-/* The diagnosis of a run that failed in the integrator at (R->t, R->y), with n_lim of the
- * shortened and rejected steps crossing a valve limit: when most of them did and both
- * sides of the anti-windup switch there push the command into the limit (frozen, du/dt
- * points back inside; integrating, du/dt points outside), the solution slides along the
- * limit (a Filippov sliding mode), which the kink handling cannot follow. Returns the
- * status with that message, or fallback (already set in err) otherwise. */
-static int sliding_diagnosis(ctx *c, const rk_run *R, long n_lim, int budget, int fallback,
-                             pf_error *err) {
+/* After an accepted step to R->t (of length R->h, storing samples k0 to k1 - 1): the sliding mode of the anti-windup
+ * switch (slide.c). While sliding, z_I and its sensitivities are projected onto the
+ * constraint, and the mode ends where h0 or h1 (the step's end switching functions)
+ * is no longer positive. Otherwise, when the step ended near a valve limit (near),
+ * sliding starts where both sides of the switch push into it and the limit is within
+ * reach (dp_tol: the valve pressure tolerance, Pa). A change of mode re-evaluates the
+ * first stage and the switching functions at the step's end in the new mode. */
+static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int near, size_t k0,
+                                                        size_t k1, double dp_tol, pf_error *err) {
+  pf_sim *s = c->s;
+  if (c->slide) {
+    pf__slide_obs o;
+    /* the samples this step stored: the command was held at the limit (store() computed
+     * it from z_I, which is projected only now) */
+    for (size_t k = k0; k < k1; k++) s->tr.vref_V[k] = pf__slide_vref(c);
+    if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, &o) != PF_OK) return fail_msg(c, err);
+    s->st.slide_s += R->h;
+    const double h0 = R->g0[2], h1 = R->g0[3];
+    o.lambda = h0 / (h0 + h1);
+    o.last = !(h0 > 0.0 && h1 > 0.0);
+    if (s->slide_hook) s->slide_hook(&o, s->slide_user);
+    if (!o.last) return PF_OK;
+    c->slide = 0;
+  } else {
+    if (!near || !(c->slide = pf__slide_entry(c, R->t, R->y, dp_tol, NULL))) return PF_OK;
+    s->st.slides++;
+    if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, NULL) != PF_OK) return fail_msg(c, err);
+  }
+  if (eval_mode(c, R->t, R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
+  return PF_OK;
+}
+
+void pf__sim_set_slide_hook(pf_sim *s, pf__slide_fn fn, void *user) {
+  if (!s) return;
+  s->slide_hook = fn;
+  s->slide_user = user;
+}
+
+/* The step loop of pf_simulate from the initial state in R to the last sample. ai: the
+ * anti-windup switch exists (closed loop with an integral term), so that the command
+ * may slide along a valve limit; a constant at each call, so that the loop without it
+ * carries no trace of the sliding mode. */
+static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, const double *atol,
+                                                           const double *off, const double *rtol,
+                                                           const int ai, pf_error *err) {
   pf_sim *s = c->s;
   const pf_params *p = &c->m->p;
-  const double Ki = p->controller.Ki;
-  const long tries = s->st.kinks + s->st.rejected;
-  if (s->has_vref || Ki == 0.0 || PF_SLIDE_SHARE * (double)n_lim < (double)tries) return fallback;
-  lin L0, L1;
-  double f[NY], y1[NY];
-  if (pf__plant(c, R->t, R->y, f, NULL, &L0) != PF_OK) return fallback;
-  /* du/dt with z_I frozen, by a forward difference over a fraction of a sample interval */
-  const double d = PF_KINK_EPS * (s->t[1] - s->t[0]);
-  for (int i = 0; i < NY; i++) y1[i] = R->y[i] + d * f[i];
-  y1[3] = R->y[3];
-  if (pf__plant(c, R->t + d, y1, NULL, NULL, &L1) != PF_OK) return fallback;
-  const double du_frozen = (L1.u - L0.u) / d, du_active = du_frozen + Ki * L0.e;
-  const int top = fabs(L0.u - p->valve.V_max) <= fabs(L0.u - p->valve.V_min);
-  const double vlim = top ? p->valve.V_max : p->valve.V_min;
-  if (!(fabs(L0.u - vlim) <= PF_SLIDE_BAND * (p->valve.V_max - p->valve.V_min))) return fallback;
-  if (top ? !(du_frozen < 0.0 && du_active > 0.0) : !(du_frozen > 0.0 && du_active < 0.0))
-    return fallback;
-  return pf_seterr(err, PF_ERR_INTEGRATOR,
-                   "t = %.6g s: the PI integrator slides along the valve limit %s = %g V: the "
-                   "anti-windup switch (docs/model.md section 5) holds the command u = %.6g V at "
-                   "the limit and the integration chatters across it (%ld of %ld shortened or "
-                   "rejected steps crossed it) until %s%.*g%s. Sliding along a valve limit is a "
-                   "known limitation of the solver: lower controller.Ki (now %g V/(N s)) or "
-                   "widen the valve range (valve.V_min, valve.V_max)",
-                   R->t, top ? "V_max" : "V_min", vlim, L0.u, n_lim, tries,
-                   budget ? "the step budget solver.max_steps = " : "the step size underflows (h = ",
-                   budget ? 15 : 3, budget ? p->solver.max_steps : R->h, budget ? " is exhausted" : " s)", Ki);
+  const double hmax = p->solver.h_max > 0 ? p->solver.h_max : INFINITY;
+  const long max_steps = (long)p->solver.max_steps;
+  const double expo = 1.0 / (R->tb->order_low + 1);
+  size_t next = 1;
+  R->t = s->t[0];
+  const double tend = s->t[s->n - 1];
+  R->h = fmin(hmax, 0.1 * (s->t[1] - s->t[0]));
+  int rejected_last = 0, kink_tries = 0, st;
+  double h_plan = R->h;
+  /* A linear interpolant (a replayed V_ref, input.interp = linear) has a kink at every
+   * sample: steps end on the samples instead of straddling them. */
+  const int knots = s->has_vref || p->input.interp == PF_INTERP_LINEAR;
+  while (next < s->n) {
+    if (s->st.steps + s->st.rejected + s->st.kinks >= max_steps)
+      return pf_seterr(err, PF_ERR_INTEGRATOR, "t = %.6g s: step budget solver.max_steps = %ld exhausted",
+                       R->t, max_steps);
+    if (R->t + R->h > tend || tend - (R->t + R->h) < 1e-12 * fabs(tend)) R->h = tend - R->t;
+    double h_knot = 0.0; /* the step planned before it was cut at a sample (0: not cut) */
+    if (knots && R->t + R->h > s->t[next]) {
+      h_knot = R->h;
+      R->h = s->t[next] - R->t;
+    }
+    /* the smallest step: about 45 ulp of t; a step across the anti-windup switch (z_I's rate
+     * jumps there) must be shorter than atol_zI / |e|, a few 1e-13 s at rtol = atol = 1e-10 */
+    const double hmin = 1e-14 * fmax(1.0, fabs(R->t));
+    if (R->h < hmin)
+      return pf_seterr(err, PF_ERR_INTEGRATOR,
+                       "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.4f deg, "
+                       "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
+                       R->t, R->h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R->t, NULL)),
+                       R->y[2] - p->environment.p_atm);
+    if ((ai && c->slide ? rk_stages_any(c, R) : rk_stages(c, R)) != PF_OK) {
+      /* A stage left the model's domain: a shorter step may stay inside; if the failure
+       * persists down to hmin the error is reported with its time and quantity. */
+      if (R->h <= 4 * hmin) return fail_msg(c, err);
+      R->h *= 0.25;
+      s->st.rejected++;
+      rejected_last = 1;
+      continue;
+    }
+    const double en = rk_error(R, atol, off, rtol);
+    if (en <= 1.0) {
+      /* A kink inside the step: end the step just past it instead, so that only the
+       * step's last stage (no weight in the solution) lies beyond it and the next step
+       * starts on the new branch. The secant estimate is refined by the retries. */
+      const double th = kink_fraction(R->g0, R->g1);
+      if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
+        const double eps = fmax(PF_KINK_EPS * R->h, hmin);
+        const double hk = th * R->h + eps;
+        if (hk < R->h - eps) {
+          if (kink_tries++ == 0) h_plan = R->h;
+          R->h = hk;
+          s->st.kinks++;
+          continue;
+        }
+      }
+      const int near = ai && !c->slide && near_valve_limit(R->g0, R->g1);
+      const size_t k0 = next;
+      if ((st = rk_accept(c, R, &next, err)) != PF_OK) return st;
+      if (h_knot > 0.0 && next < s->n) R->t = s->t[next - 1]; /* exactly on the sample */
+      if (ai && (c->slide || near) && next < s->n &&
+          (st = slide_update(c, R, near, k0, next, atol[0], err)) != PF_OK)
+        return st;
+      s->st.steps++;
+      if (s->cancel && s->cancel(R->t, s->cancel_user))
+        return pf_seterr(err, PF_ERR_CANCELLED, "t = %.6g s: cancelled by the caller", R->t);
+      double fac = en > 0 ? 0.9 * errfac(R->tb, en, expo) : 5.0;
+      if (fac > 5.0) fac = 5.0;
+      if (rejected_last && fac > 1.0) fac = 1.0;
+      R->h = fmin(hmax, R->h * fac);
+      if (kink_tries) R->h = fmin(hmax, fmax(R->h, h_plan)); /* resume the step planned before */
+      else if (h_knot > 0.0 && fac >= 1.0) R->h = fmin(hmax, fmax(R->h, h_knot));
+      kink_tries = 0;
+      rejected_last = 0;
+    } else {
+      double fac = 0.9 * errfac(R->tb, en, expo);
+      if (fac < 0.2) fac = 0.2;
+      R->h *= fac;
+      s->st.rejected++;
+      rejected_last = 1;
+    }
+  }
+  return PF_OK;
 }
 
 pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
@@ -852,99 +968,17 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   const pf_params *p = &m->p;
   int st = sim_prepare(m, s, err);
   if (st != PF_OK) return st;
-  ctx c = {m, s, isnan(p->object.alpha_contact) ? s->a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0};
+  ctx c = {m, s, isnan(p->object.alpha_contact) ? s->a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
   rk_run R;
   R.tb = p->solver.method == PF_METHOD_DP54 ? &DP54 : &BS32;
   R.nS = NY * s->np;
   R.S = s->swork; R.Stmp = R.S + R.nS; R.S1 = R.Stmp + R.nS; R.So = R.S1 + R.nS; R.KS = R.So + R.nS;
-  const double rtol = p->solver.rtol;
-  double atol[NY], off[NY];
-  error_scales(m, s, atol, off);
-  const double hmax = p->solver.h_max > 0 ? p->solver.h_max : INFINITY;
-  const long max_steps = (long)p->solver.max_steps;
-  const double expo = 1.0 / (R.tb->order_low + 1);
+  double atol[NY], off[NY], rtol[NY];
+  error_scales(m, s, atol, off, rtol);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
-  size_t next = 1;
-  R.t = s->t[0];
-  const double tend = s->t[s->n - 1];
-  R.h = fmin(hmax, 0.1 * (s->t[1] - s->t[0]));
-  int rejected_last = 0, kink_tries = 0;
-  long n_lim = 0; /* shortened or rejected steps that crossed a valve limit */
-  double h_plan = R.h;
-  /* A linear interpolant (a replayed V_ref, input.interp = linear) has a kink at every
-   * sample: steps end on the samples instead of straddling them. */
-  const int knots = s->has_vref || p->input.interp == PF_INTERP_LINEAR;
-  while (next < s->n) {
-    if (s->st.steps + s->st.rejected + s->st.kinks >= max_steps)
-      return sliding_diagnosis(&c, &R, n_lim, 1,
-                               pf_seterr(err, PF_ERR_INTEGRATOR,
-                                         "t = %.6g s: step budget solver.max_steps = %ld exhausted",
-                                         R.t, max_steps),
-                               err);
-    if (R.t + R.h > tend || tend - (R.t + R.h) < 1e-12 * fabs(tend)) R.h = tend - R.t;
-    double h_knot = 0.0; /* the step planned before it was cut at a sample (0: not cut) */
-    if (knots && R.t + R.h > s->t[next]) {
-      h_knot = R.h;
-      R.h = s->t[next] - R.t;
-    }
-    const double hmin = 1e-13 * fmax(1.0, fabs(R.t));
-    if (R.h < hmin)
-      return sliding_diagnosis(
-          &c, &R, n_lim, 0,
-          pf_seterr(err, PF_ERR_INTEGRATOR,
-                    "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.4f deg, "
-                    "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
-                    R.t, R.h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R.t, NULL)),
-                    R.y[2] - p->environment.p_atm),
-          err);
-    if (rk_stages(&c, &R) != PF_OK) {
-      /* A stage left the model's domain: a shorter step may stay inside; if the failure
-       * persists down to hmin the error is reported with its time and quantity. */
-      if (R.h <= 4 * hmin) return fail_msg(&c, err);
-      R.h *= 0.25;
-      s->st.rejected++;
-      rejected_last = 1;
-      continue;
-    }
-    const double en = rk_error(&R, atol, off, rtol);
-    if (en <= 1.0) {
-      /* A kink inside the step: end the step just past it instead, so that only the
-       * step's last stage (no weight in the solution) lies beyond it and the next step
-       * starts on the new branch. The secant estimate is refined by the retries. */
-      const double th = kink_fraction(R.g0, R.g1);
-      if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-        const double eps = fmax(PF_KINK_EPS * R.h, hmin);
-        const double hk = th * R.h + eps;
-        if (hk < R.h - eps) {
-          if (kink_tries++ == 0) h_plan = R.h;
-          R.h = hk;
-          s->st.kinks++;
-          n_lim += crosses_valve_limit(R.g0, R.g1);
-          continue;
-        }
-      }
-      if ((st = rk_accept(&c, &R, &next, err)) != PF_OK) return st;
-      if (h_knot > 0.0 && next < s->n) R.t = s->t[next - 1]; /* exactly on the sample */
-      s->st.steps++;
-      if (s->cancel && s->cancel(R.t, s->cancel_user))
-        return pf_seterr(err, PF_ERR_CANCELLED, "t = %.6g s: cancelled by the caller", R.t);
-      double fac = en > 0 ? 0.9 * errfac(R.tb, en, expo) : 5.0;
-      if (fac > 5.0) fac = 5.0;
-      if (rejected_last && fac > 1.0) fac = 1.0;
-      R.h = fmin(hmax, R.h * fac);
-      if (kink_tries) R.h = fmin(hmax, fmax(R.h, h_plan)); /* resume the step planned before */
-      else if (h_knot > 0.0 && fac >= 1.0) R.h = fmin(hmax, fmax(R.h, h_knot));
-      kink_tries = 0;
-      rejected_last = 0;
-    } else {
-      double fac = 0.9 * errfac(R.tb, en, expo);
-      if (fac < 0.2) fac = 0.2;
-      R.h *= fac;
-      s->st.rejected++;
-      n_lim += crosses_valve_limit(R.g0, R.g1);
-      rejected_last = 1;
-    }
-  }
+  const int ai = !s->has_vref && p->controller.Ki > 0.0;
+  if ((st = ai ? integrate(&c, &R, atol, off, rtol, 1, err) : integrate(&c, &R, atol, off, rtol, 0, err)) != PF_OK)
+    return st;
   s->st.rhs_evals = c.nrhs;
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
@@ -958,7 +992,7 @@ pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, d
   int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
   if (s->ngeo) prepare_geo_models(m, s);
-  ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0};
+  ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0, 0};
   lin L;
   s->seg = 0;
   if (pf__plant(&c, t, y, f, NULL, &L) != PF_OK) return fail_msg(&c, err);

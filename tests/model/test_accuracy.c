@@ -8,10 +8,13 @@
  * worst case so that the margin is visible (PF_TEST_VERBOSE=1 prints every case). Inputs
  * last 2 s to keep the test fast.
  *
- * Not covered: a PI/PID loop whose conditional integrator slides along a saturation limit
- * (the strict freeze condition switches on and off at every step; no explicit solver,
- * the tight reference included, gets through that chattering in a reasonable number of
- * steps). The family keeps V_min below the commands its integral loops reach.
+ * The valve range is the real one (V_min = 0 V): the PI and PID loops saturate and
+ * their conditional integrator freezes; half of them have a strong integral gain
+ * (Ki = 5-10 V/(N s)), whose command often slides along a valve limit (docs/model.md
+ * section 5); the test counts the cases that slide and requires some. Not covered:
+ * gains that make the loop a self-sustained oscillation (Ki of 20 V/(N s) and more on
+ * some of these inputs), whose phase error at default settings grows with the number
+ * of periods (docs/model.md section 9).
  */
 #include "pf_model.h"
 #include "model_internal.h" /* test hooks: pf_flow, pf_sim_set_exact_kinematics */
@@ -80,12 +83,8 @@ static void draw_params(pf_params *p, int ctl) {
   for (size_t k = 0; k < sizeof rel / sizeof rel[0]; k++) *rel[k].v *= lurand(rel[k].lo, rel[k].hi);
   p->muscle.p_mu0 = urand(0, 1) < 0.3 ? urand(0, 3e4) : 0.0;
   p->controller.Kp = lurand(0.1, 0.5);
-  if (ctl >= 1) {
-    p->controller.Ki = lurand(0.3, 5.0);
-    /* keep the conditional integrator off the lower limit: sliding along a saturation
-     * limit is not covered (see the header) */
-    p->valve.V_min = -2.0;
-  }
+  if (ctl >= 1) /* ordinary and strong integral gains (the strong ones slide) */
+    p->controller.Ki = urand(0, 1) < 0.5 ? lurand(0.3, 5.0) : lurand(5.0, 10.0);
   if (ctl >= 2) {
     p->controller.Kd = lurand(3e-4, 4e-3);
     p->controller.Tf = lurand(4e-3, 2e-2);
@@ -101,6 +100,7 @@ int main(void) {
   int worst_case = -1, run = 0;
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   long evals = 0;
+  int slid = 0; /* cases whose command slides along a valve limit */
   for (int c = 0; c < NCASE; c++) {
     const int ctl = c % 3, kind = (c / 3) % 5, replay = c % 7 == 6;
     static const double rates[4] = {1000, 500, 2000, 250};
@@ -123,6 +123,7 @@ int main(void) {
     if (st != PF_OK) { fprintf(stderr, "case %d: %s\n", c, err.msg); continue; }
     memcpy(F0, pf_sim_trace(s)->F_N, n * sizeof(double));
     evals += pf_sim_get_stats(s)->rhs_evals;
+    slid += pf_sim_get_stats(s)->slides > 0;
     pf_params q = p;
     q.solver.method = PF_METHOD_DP54;
     q.solver.rtol = q.solver.atol = 1e-10;
@@ -145,9 +146,11 @@ int main(void) {
     CHECK(d <= F_TOL);
     run++;
   }
-  printf("%d cases: worst max |F - F_ref| = %.3g N (case %d), promise %.0e N; %ld RHS evaluations in all\n", run,
-         worst, worst_case, F_TOL, evals);
+  printf("%d cases (%d sliding along a valve limit): worst max |F - F_ref| = %.3g N (case %d), promise %.0e N; "
+         "%ld RHS evaluations in all\n",
+         run, slid, worst, worst_case, F_TOL, evals);
   CHECK(run == NCASE);
+  CHECK(slid >= 4);
   pf_sim_destroy(s);
   pf_sim_destroy(sr);
   PF_TEST_END();
