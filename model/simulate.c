@@ -11,7 +11,10 @@
  * output, Bogacki-Shampine 3(2) (default) or Dormand-Prince 5(4), stepping across the
  * input knots and interpolating the state at the sample times. The per-sample geometry
  * (a function of a1 and the linkage only) is cached in the pf_sim and reused while the
- * linkage and the input are unchanged, which is the common case in fits and sweeps.
+ * linkage and the input are unchanged, which is the common case in fits and sweeps; so
+ * are, per sample, the state-independent terms of the outputs (muscle-force terms, spring
+ * force; keyed on the muscle and spring parameters as well) and the trace columns that
+ * depend on the input and the geometry only.
  * A closed loop with an integral term can slide along a valve limit (the anti-windup
  * switch, docs/model.md section 5): the step loop then switches to the sliding mode of
  * slide.c and back (slide_update); it is compiled separately for loops without an
@@ -171,14 +174,29 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
-/* The cubic Hermite of dense() for the NY state components (the same numbers). */
-static inline void hermite_state(double th, double h, const double *restrict y0,
-                                 const double *restrict y1, const double *restrict f0,
-                                 const double *restrict f1, double *restrict out) {
-  const double t2 = th * th, t3 = t2 * th;
-  const double h00 = 2 * t3 - 3 * t2 + 1, h10 = (t3 - 2 * t2 + th) * h, h01 = -2 * t3 + 3 * t2,
-               h11 = (t3 - t2) * h;
-  for (int i = 0; i < NY; i++) out[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i];
+/* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
+ * out_i = y0_i + th (c[0]_i + th (c[1]_i + th c[2]_i)) (the interpolant of dense(), in
+ * the form that costs least per sample: the coefficients once per step). */
+static inline __attribute__((always_inline)) void hermite_coeffs(double h, const double *restrict y0,
+                                                                 const double *restrict y1,
+                                                                 const double *restrict f0,
+                                                                 const double *restrict f1,
+                                                                 double c[3][NY]) {
+  for (int i = 0; i < NY; i++) {
+    const double d = y1[i] - y0[i], hf0 = h * f0[i], hf1 = h * f1[i];
+    c[0][i] = hf0;
+    c[1][i] = 3 * d - 2 * hf0 - hf1;
+    c[2][i] = hf0 + hf1 - 2 * d;
+  }
+}
+
+/* The state at th from hermite_coeffs; all = 0 skips q1 (out[1] is left unset), which no
+ * output reads. */
+static inline __attribute__((always_inline)) void hermite_state(double th, const double *restrict y0,
+                                                                const double c[3][NY], int all,
+                                                                double *restrict out) {
+  for (int i = 0; i < NY; i++)
+    if (all || i != 1) out[i] = y0[i] + th * (c[0][i] + th * (c[1][i] + th * c[2][i]));
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -188,8 +206,14 @@ static inline void hermite_state(double th, double h, const double *restrict y0,
  * sliding), Pa, Pa, ratio. */
 static double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
+  double pmin = 0.0; /* most steps change no sign: one branch-free test of the products */
+  for (int k = 0; k < NG; k++) {
+    const double pk = g0[k] * g1[k];
+    pmin = pk < pmin ? pk : pmin;
+  }
+  if (!(pmin < 0.0)) return 2.0;
   double th = 2.0;
-  for (int k = 0; k < NG; k++) /* the product first: most steps change no sign */
+  for (int k = 0; k < NG; k++)
     if (g0[k] * g1[k] < 0.0 && fabs(g0[k]) > band[k] && fabs(g1[k]) > band[k]) {
       const double f = g0[k] / (g0[k] - g1[k]);
       th = fmin(th, f > 0.0 ? f : 0.0);
@@ -353,8 +377,7 @@ static inline __attribute__((always_inline)) int eval(ctx *c, double t, const do
                                                       double *g) {
   if (!c->s->np) return pf__rhs(c, t, y, dy, g);
   lin L;
-  const int st = pf__plant(c, t, y, dy, NULL, &L);
-  if (st == PF_OK && g) memcpy(g, L.g, sizeof L.g);
+  const int st = pf__plant(c, t, y, dy, g, NULL, &L);
   if (st != PF_OK) return st;
   return sens_rhs(c, &L, S, dS);
 }
@@ -409,9 +432,10 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->cb = malloc(n_max * sizeof(double));
     s->cc = malloc(n_max * sizeof(double));
     s->geo = malloc(n_max * sizeof(pf_geo));
+    s->samp = malloc(n_max * sizeof(pf_samp));
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->geo || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->geo || !s->samp || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -428,7 +452,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc);
-  free(s->geo); free(s->buf);
+  free(s->geo); free(s->samp); free(s->buf);
   free(s);
 }
 
@@ -499,8 +523,23 @@ void pf_sim_set_cancel(pf_sim *s, pf_sim_cancel_fn cancel, void *user) {
 const pf_trace *pf_sim_trace(const pf_sim *s) { return s ? &s->tr : NULL; }
 const pf_sim_stats *pf_sim_get_stats(const pf_sim *s) { return s ? &s->st : NULL; }
 
-/* How the right-hand side evaluates each segment of the cached geometry. */
+/* After the geometry cache was filled for the linkage s->geo_key: how the right-hand side
+ * evaluates each of its segments, the trace columns of the input and the geometry (time,
+ * alpha1, l5, angles; written here once, not per run), the first sample outside the
+ * working range (part of the key), and the output cache, which depends on it, is stale. */
 static void geo_segments(pf_sim *s) {
+  pf_trace *tr = &s->tr;
+  const double lo = s->geo_key.alpha_min - 1e-12, hi = s->geo_key.alpha_max + 1e-12;
+  s->geo_outside = s->n;
+  for (size_t i = 0; i < s->n; i++) {
+    if (s->geo_outside == s->n && (s->a1[i] < lo || s->a1[i] > hi)) s->geo_outside = i;
+    const pf_geo *g = &s->geo[i];
+    tr->time_s[i] = s->t[i];
+    tr->alpha1_rad[i] = s->a1[i];
+    tr->l5_m[i] = g->l5;
+    tr->theta1_rad[i] = g->th1; tr->theta2_rad[i] = g->th2; tr->beta_rad[i] = g->beta;
+  }
+  s->samp_valid = 0;
   for (size_t i = 0; i + 1 < s->n; i++) {
     pf_geo *g = &s->geo[i];
     const double da = s->a1[i + 1] - s->a1[i];
@@ -527,6 +566,7 @@ static void geo_segments(pf_sim *s) {
 static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
   const pf_params *p = &m->p;
   if (s->geo_valid && memcmp(&s->geo_key, &p->linkage, sizeof s->geo_key) == 0) return PF_OK;
+  s->geo_valid = 0; /* a fill that fails half-way must not leave a valid-looking cache */
   double lo, hi;
   pf_assembly_range(m, &lo, &hi);
   s->geo_alo = lo;
@@ -557,8 +597,8 @@ static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
       g->dth1 = dk.theta1; g->dth2 = dk.theta2; g->dbeta = dk.beta;
     }
   }
-  geo_segments(s);
   memcpy(&s->geo_key, &p->linkage, sizeof s->geo_key);
+  geo_segments(s);
   s->geo_valid = 1;
   return PF_OK;
 }
@@ -588,8 +628,8 @@ pf_status pf_sim_set_input_near(pf_sim *s, const pf_sim *ref, const double *a1, 
     s->geo_l5_lo = i ? fmin(s->geo_l5_lo, g->l5) : g->l5;
     s->geo_l5_hi = i ? fmax(s->geo_l5_hi, g->l5) : g->l5;
   }
-  geo_segments(s);
   s->geo_key = ref->geo_key;
+  geo_segments(s);
   s->geo_alo = ref->geo_alo;
   s->geo_ahi = ref->geo_ahi;
   s->geo_valid = 1;
@@ -615,22 +655,53 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
-static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *err) {
+/* The per-sample output cache (pf_samp) and the trace's stroke column from the geometry
+ * cache, unless they are valid for these muscle and spring parameters. A sample whose
+ * muscle length is outside (0, h) keeps NaN terms: its output reports the domain error. */
+static void fill_samp(const pf_model *m, pf_sim *s) {
+  const pf_params *p = &m->p;
+  if (s->samp_valid && memcmp(&s->samp_km, &p->muscle, sizeof s->samp_km) == 0 &&
+      memcmp(&s->samp_ks, &p->spring, sizeof s->samp_ks) == 0)
+    return;
+  for (size_t i = 0; i < s->n; i++) {
+    const pf_geo *g = &s->geo[i];
+    pf_samp *o = &s->samp[i];
+    chain_pt q;
+    o->kF = g->kF; o->kW1 = g->kW1;
+    if (chain_at(m, g->l5, &q)) {
+      o->Fmu0 = q.Fmu0; o->dFmu = q.dFmu; o->Fs = q.Fs;
+    } else
+      o->Fmu0 = o->dFmu = o->Fs = NAN;
+    o->l = q.l;
+    s->tr.stroke_m[i] = q.C_att;
+  }
+  memcpy(&s->samp_km, &p->muscle, sizeof s->samp_km);
+  memcpy(&s->samp_ks, &p->spring, sizeof s->samp_ks);
+  s->samp_valid = 1;
+}
+
+/* The trace columns that depend on the state at sample k, from the output cache: the same
+ * numbers as pf__plant_sample. PF_OK or the domain error recorded in c. */
+static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, const double *y) {
   pf_sim *s = c->s;
-  lin L;
-  const pf_geo *g = &s->geo[k];
-  if (pf__plant_sample(c, k, y, &L) != PF_OK) return fail_msg(c, err);
-  /* the stored a1 is the sample itself (the interpolant passes through it) */
+  const pf_samp *o = &s->samp[k];
+  if (!pf__muscle_in_domain(&c->m->p, o->l)) return domain_err(c, s->t[k], s->a1[k], o->l);
+  alg_pt A;
+  alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
   pf_trace *tr = &s->tr;
-  tr->time_s[k] = s->t[k];
-  tr->alpha1_rad[k] = s->a1[k];
-  tr->F_N[k] = L.F; tr->Fref_N[k] = L.Fref; tr->e_N[k] = L.e; tr->vref_V[k] = L.vref;
-  tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = y[2] - c->m->p.environment.p_atm;
-  tr->Fmu_N[k] = L.Fmu; tr->Fx_N[k] = L.Fx;
-  tr->l5_m[k] = g->l5;
-  tr->stroke_m[k] = L.C_att;
-  tr->theta1_rad[k] = g->th1; tr->theta2_rad[k] = g->th2; tr->beta_rad[k] = g->beta;
-  if (s->np && store_sens(c, k, &L, S) != PF_OK) return fail_msg(c, err);
+  tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
+  tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = A.pg;
+  tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;
+  return PF_OK;
+}
+
+/* The outputs at sample k and, with sensitivities, their sensitivities. */
+static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *err) {
+  if (store_out(c, k, y) != PF_OK) return fail_msg(c, err);
+  if (c->s->np) {
+    lin L;
+    if (pf__plant_sample(c, k, y, &L) != PF_OK || store_sens(c, k, &L, S) != PF_OK) return fail_msg(c, err);
+  }
   return PF_OK;
 }
 
@@ -648,7 +719,6 @@ typedef struct rk_run {
 /* Checks and resets for a run: geometry cache, working-range warning, the models of the
  * geometric sensitivity directions. */
 static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
-  const pf_params *p = &m->p;
   s->tr.n = 0;
   s->sens_valid = 0;
   memset(&s->st, 0, sizeof s->st);
@@ -656,12 +726,11 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   s->st.outside_a1 = NAN;
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
-  for (size_t i = 0; i < s->n; i++)
-    if (s->a1[i] < p->linkage.alpha_min - 1e-12 || s->a1[i] > p->linkage.alpha_max + 1e-12) {
-      s->st.first_outside_t = s->t[i];
-      s->st.outside_a1 = s->a1[i];
-      break;
-    }
+  fill_samp(m, s);
+  if (s->geo_outside < s->n) {
+    s->st.first_outside_t = s->t[s->geo_outside];
+    s->st.outside_a1 = s->a1[s->geo_outside];
+  }
   if (s->ngeo) prepare_geo_models(m, s);
   return PF_OK;
 }
@@ -796,29 +865,43 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
                                                            pf_error *err) {
   pf_sim *s = c->s;
   const rk_tab *tb = R->tb;
-  const double tn = R->t + R->h;
+  const double tn = R->t + R->h, tlim = tn + 1e-12 * fabs(tn);
   const int nS = R->nS;
-  while (*next < s->n && s->t[*next] <= tn + 1e-12 * fabs(tn)) {
-    const double th = (s->t[*next] - R->t) / R->h;
-    if (th >= 1.0) {
-      memcpy(R->yo, R->y1, sizeof R->yo);
-      if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
-    } else {
-      if (tb == &BS32) /* the state: fixed length, no aliasing (the hot path) */
-        hermite_state(th, R->h, R->y, R->y1, R->K[0], R->K[3], R->yo);
-      else
-        dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
-      if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
-    }
-    const int st = store(c, *next, R->yo, R->So, err);
-    if (st != PF_OK) return st;
-    (*next)++;
+  size_t k = *next;
+  if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
+    double hc[3][NY]; /* the state's Hermite (used for BS32) */
+    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], hc);
+    do {
+      const double th = (s->t[k] - R->t) / R->h;
+      if (th >= 1.0) {
+        memcpy(R->yo, R->y1, sizeof R->yo);
+        if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
+      } else {
+        if (tb == &BS32 && !nS) /* the state: fixed length, no aliasing (the hot path) */
+          hermite_state(th, R->y, (const double(*)[NY])hc, 0, R->yo);
+        else if (tb == &BS32)
+          hermite_state(th, R->y, (const double(*)[NY])hc, 1, R->yo);
+        else
+          dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
+        if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
+      }
+      const int st = nS ? store(c, k, R->yo, R->So, err)
+                        : (store_out(c, k, R->yo) == PF_OK ? PF_OK : fail_msg(c, err));
+      if (st != PF_OK) {
+        *next = k;
+        return st;
+      }
+    } while (++k < s->n && s->t[k] <= tlim);
   }
-  for (int i = 0; i < NY; i++)
-    if (!isfinite(R->y1[i]))
-      return pf_seterr(err, PF_ERR_NONFINITE,
-                       "t = %.6g s: the %s is not finite (check the parameters' magnitudes)", tn,
-                       state_names[i]);
+  *next = k;
+  /* one test for the common case: a sum of finite states is finite (they are far from
+   * overflow), a non-finite one makes it non-finite */
+  if (!isfinite(R->y1[0] + R->y1[1] + R->y1[2] + R->y1[3] + R->y1[4]))
+    for (int i = 0; i < NY; i++)
+      if (!isfinite(R->y1[i]))
+        return pf_seterr(err, PF_ERR_NONFINITE,
+                         "t = %.6g s: the %s is not finite (check the parameters' magnitudes)", tn,
+                         state_names[i]);
   R->t = (*next >= s->n) ? s->t[s->n - 1] : tn;
   memcpy(R->y, R->y1, sizeof R->y);
   memcpy(R->K[0], R->K[tb->stages - 1], sizeof R->K[0]);
@@ -995,7 +1078,7 @@ pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, d
   ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0, 0};
   lin L;
   s->seg = 0;
-  if (pf__plant(&c, t, y, f, NULL, &L) != PF_OK) return fail_msg(&c, err);
+  if (pf__plant(&c, t, y, f, NULL, NULL, &L) != PF_OK) return fail_msg(&c, err);
   pf__linearize(m, &L);
   for (int k = 0; k < NY && J; k++) {
     double e[NY] = {0}, col[NY];

@@ -30,7 +30,6 @@
 #include "plant_rhs.h"
 
 #include <math.h>
-#include <string.h>
 
 /* The limit the command slides along. */
 static double slide_vlim(const ctx *c) {
@@ -86,7 +85,7 @@ pf_status pf__slide_eval(ctx *c, double t, const double *y, double *dy, const do
   const pf_model *m = c->m;
   pf_sim *s = c->s;
   lin L;
-  int st = pf__plant(c, t, y, dy, NULL, &L);
+  int st = pf__plant(c, t, y, dy, g, NULL, &L);
   if (st != PF_OK) return st;
   /* the command is held at the limit: the valve follows V_lim (and its parameter) only */
   const double vl = slide_vlim(c);
@@ -96,10 +95,7 @@ pf_status pf__slide_eval(ctx *c, double t, const double *y, double *dy, const do
   L.active = 0;
   dy[1] = m->wn2 * (m->p.valve.K_V * vl - y[0]) - m->two_zwn * y[1];
   dy[3] = 0.0; /* z_I is algebraic: projected after the step */
-  if (g) {
-    memcpy(g, L.g, sizeof L.g);
-    slide_h(c, c->slide, &L, dy, &g[2], &g[3]);
-  }
+  if (g) slide_h(c, c->slide, &L, dy, &g[2], &g[3]);
   if (!s->np) return PF_OK;
   pf__linearize(m, &L);
   if (s->ngeo && (st = pf__geo_dirs(m, s, L.a1, m->p.muscle.volume_change)) != PF_OK) {
@@ -115,7 +111,7 @@ int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *la
   if (c->s->has_vref || p->controller.Ki == 0.0) return 0;
   lin L;
   double dy[NY], h0, h1;
-  if (pf__plant(c, t, y, dy, NULL, &L) != PF_OK) return 0;
+  if (pf__plant(c, t, y, dy, NULL, NULL, &L) != PF_OK) return 0;
   const int sigma = fabs(L.u - p->valve.V_min) <= fabs(L.u - p->valve.V_max) ? -1 : 1;
   slide_h(c, sigma, &L, dy, &h0, &h1);
   if (!(h0 > 0.0 && h1 > 0.0)) return 0;
@@ -139,7 +135,7 @@ pf_status pf__slide_project(ctx *c, double t, double *y, double *S, pf__slide_ob
   const double Ki = p->controller.Ki, vl = slide_vlim(c);
   lin L;
   double dy[NY];
-  int st = pf__plant(c, t, y, S ? dy : NULL, NULL, &L);
+  int st = pf__plant(c, t, y, S ? dy : NULL, NULL, NULL, &L);
   if (st != PF_OK) return st;
   y[3] = L.y[3] = (vl - p->controller.Kp * L.e - p->controller.Kd * L.de) / Ki;
   if (o) {

@@ -139,10 +139,10 @@ int main(void) {
     for (size_t i = 0; i < n; i++)
       if (fabs(F0[i] - pf_sim_trace(sr)->F_N[i]) > d) { d = fabs(F0[i] - pf_sim_trace(sr)->F_N[i]); at = i; }
     if (d > worst) { worst = d; worst_case = c; }
-    if (!(d <= F_TOL))
-      fprintf(stderr, "case %d (%s, %s tendon, input %d at %.0f Hz%s): max |F - F_ref| = %.3g N at t = %.4f s\n", c,
-              ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID", p.linkage.tendon ? "bilateral" : "unilateral", kind, fs,
-              replay ? ", replay" : "", d, T[at]);
+    if (!(d <= F_TOL) || getenv("PF_TEST_VERBOSE"))
+      fprintf(stderr, "case %d (%s, Ki = %.3g, %s tendon, input %d at %.0f Hz%s, %ld sliding): max |F - F_ref| = %.3g N at t = %.4f s\n", c,
+              ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID", p.controller.Ki, p.linkage.tendon ? "bilateral" : "unilateral", kind, fs,
+              replay ? ", replay" : "", pf_sim_get_stats(s)->slides, d, T[at]);
     CHECK(d <= F_TOL);
     run++;
   }

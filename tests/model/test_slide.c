@@ -143,10 +143,10 @@ static long slide_case(const char *what, const pf_params *p, size_t n, const dou
   if (contract) {
     CHECK(d <= F_TOL);
   } else {
-    q.solver.rtol = q.solver.atol = 1e-8;
+    q.solver.rtol = q.solver.atol = 1e-9;
     CHECK(run(&q, r, n, T, a1, NULL, 1, NULL) == PF_OK);
     const double d8 = max_diff(pf_sim_trace(r)->F_N, F1, n, &at);
-    printf("  tight 1e-8 vs 1e-10: max |dF| = %.3g N at t = %.4f s\n", d8, T[at]);
+    printf("  tight 1e-9 vs 1e-10: max |dF| = %.3g N at t = %.4f s\n", d8, T[at]);
     CHECK(d8 <= F_TOL);
   }
   free(F0);
