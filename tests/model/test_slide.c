@@ -10,7 +10,7 @@
  * 2. Accuracy: default settings against a tight reference (Dormand-Prince 5(4) at
  *    rtol = atol = 1e-10, closed-form kinematics) within 1e-4 N on the sliding cases
  *    that are not self-sustained oscillations; on the limit cycle of Ki = 100 V/(N s)
- *    on paper_free_motion the tight solutions converge (1e-8 against 1e-10).
+ *    on paper_free_motion the tight solutions converge (1e-9 against 1e-10).
  * 3. Replay: the closed loop's V_ref trace replayed open loop (no controller: a
  *    different code path) gives the same F, within 1e-4 N on a 10 kHz input. Both runs
  *    at tight tolerances, so that what remains is the linear interpolation of the
