@@ -58,6 +58,12 @@ static const char *const state_names[NY] = {
     "valve output pressure p1", "rate of the valve output pressure dp1/dt",
     "muscle pressure p_mu", "integral of the force error", "filtered force error"};
 
+/* fmin and fmax with their NaN rule (a NaN argument gives the other one), inline: the
+ * library calls are not inlined without -ffinite-math-only, and the step control calls
+ * them several times a step. */
+static inline double min2(double a, double b) { return (a < b || b != b) ? a : b; }
+static inline double max2(double a, double b) { return (a > b || b != b) ? a : b; }
+
 /* ---------------------------------------------------------------- error scales */
 
 /* The largest dF/dP_mu over the input (N/Pa): kF times the pressure term of the muscle
@@ -181,29 +187,56 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
+/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
+ * each lane does the scalar operations in the same order, so the results are the same. */
+typedef double v2d __attribute__((vector_size(16)));
+typedef long long v2i __attribute__((vector_size(16)));
+static inline v2d v2_ld(const double *p) {
+  v2d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
+static inline v2d v2_abs(v2d x) {
+  const v2i m = {INT64_MAX, INT64_MAX};
+  return (v2d)((v2i)x & m);
+}
+static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
- * out_i = y0_i + th (c[0]_i + th (c[1]_i + th c[2]_i)) (the interpolant of dense(), in
- * the form that costs least per sample: the coefficients once per step). */
+ * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
+ * c3 = h f0 + h f1 - 2 d, d = y1 - y0 (the interpolant of dense(), in the form that costs
+ * least per sample: the coefficients once per step; components 0-3 in two pairs). */
+typedef struct herm5 {
+  v2d y0[2], c1[2], c2[2], c3[2]; /* components 0-1 and 2-3 */
+  double y04, c14, c24, c34;      /* component 4 */
+} herm5;
+
 static inline __attribute__((always_inline)) void hermite_coeffs(double h, const double *restrict y0,
                                                                  const double *restrict y1,
                                                                  const double *restrict f0,
-                                                                 const double *restrict f1,
-                                                                 double c[3][NY]) {
-  for (int i = 0; i < NY; i++) {
-    const double d = y1[i] - y0[i], hf0 = h * f0[i], hf1 = h * f1[i];
-    c[0][i] = hf0;
-    c[1][i] = 3 * d - 2 * hf0 - hf1;
-    c[2][i] = hf0 + hf1 - 2 * d;
+                                                                 const double *restrict f1, herm5 *H) {
+  for (int j = 0; j < 2; j++) {
+    const v2d a = v2_ld(y0 + 2 * j), d = v2_ld(y1 + 2 * j) - a;
+    const v2d hf0 = h * v2_ld(f0 + 2 * j), hf1 = h * v2_ld(f1 + 2 * j);
+    H->y0[j] = a;
+    H->c1[j] = hf0;
+    H->c2[j] = 3 * d - 2 * hf0 - hf1;
+    H->c3[j] = hf0 + hf1 - 2 * d;
   }
+  const double d = y1[4] - y0[4], hf0 = h * f0[4], hf1 = h * f1[4];
+  H->y04 = y0[4];
+  H->c14 = hf0;
+  H->c24 = 3 * d - 2 * hf0 - hf1;
+  H->c34 = hf0 + hf1 - 2 * d;
 }
 
-/* The state at th from hermite_coeffs; all = 0 skips q1 (out[1] is left unset), which no
- * output reads. */
-static inline __attribute__((always_inline)) void hermite_state(double th, const double *restrict y0,
-                                                                const double c[3][NY], int all,
-                                                                double *restrict out) {
-  for (int i = 0; i < NY; i++)
-    if (all || i != 1) out[i] = y0[i] + th * (c[0][i] + th * (c[1][i] + th * c[2][i]));
+/* The state at th from hermite_coeffs. */
+static inline __attribute__((always_inline)) void hermite_state(double th, const herm5 *H, double *restrict out) {
+  for (int j = 0; j < 2; j++) {
+    const v2d v = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
+    memcpy(out + 2 * j, &v, sizeof v);
+  }
+  out[4] = H->y04 + th * (H->c14 + th * (H->c24 + th * H->c34));
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -213,17 +246,19 @@ static inline __attribute__((always_inline)) void hermite_state(double th, const
  * sliding), Pa, Pa, ratio. */
 static double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
-  double pmin = 0.0; /* most steps change no sign: one branch-free test of the products */
-  for (int k = 0; k < NG; k++) {
-    const double pk = g0[k] * g1[k];
-    pmin = pk < pmin ? pk : pmin;
+  /* most steps change no sign: one branch-free test of the products, in pairs */
+  v2d pm = {0.0, 0.0};
+  for (int k = 0; k + 1 < NG; k += 2) {
+    const v2d pk = v2_ld(g0 + k) * v2_ld(g1 + k);
+    pm = v2_sel(pk < pm, pk, pm);
   }
-  if (!(pmin < 0.0)) return 2.0;
+  const double plast = (NG % 2) ? g0[NG - 1] * g1[NG - 1] : 0.0;
+  if (!(pm[0] < 0.0 || pm[1] < 0.0 || plast < 0.0)) return 2.0;
   double th = 2.0;
   for (int k = 0; k < NG; k++)
     if (g0[k] * g1[k] < 0.0 && fabs(g0[k]) > band[k] && fabs(g1[k]) > band[k]) {
       const double f = g0[k] / (g0[k] - g1[k]);
-      th = fmin(th, f > 0.0 ? f : 0.0);
+      th = min2(th, f > 0.0 ? f : 0.0);
     }
   return th;
 }
@@ -843,20 +878,14 @@ static int rk_stages(ctx *c, rk_run *R) {
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its
  * tolerance atol_i + rtol min(max(|y_i - off_i|, |y1_i - off_i|), cap_i). */
-static inline __attribute__((always_inline)) double rk_error(const rk_run *R, const double *atol,
-                                                             const double *off, const double *cap,
-                                                             double rtol) {
+static double rk_error(const rk_run *R, const double *atol, const double *off, const double *cap,
+                       double rtol) {
   const rk_tab *tb = R->tb;
   double en = 0.0, E[NY];
-  if (tb == &BS32) /* the hot path: no coefficient loop */
-    for (int i = 0; i < NY; i++)
-      E[i] = BS32.e[0] * R->K[0][i] + BS32.e[1] * R->K[1][i] + BS32.e[2] * R->K[2][i] +
-             BS32.e[3] * R->K[3][i];
-  else
-    for (int i = 0; i < NY; i++) {
-      E[i] = 0.0;
-      for (int l = 0; l < tb->stages; l++) E[i] += tb->e[l] * R->K[l][i];
-    }
+  for (int i = 0; i < NY; i++) {
+    E[i] = 0.0;
+    for (int l = 0; l < tb->stages; l++) E[i] += tb->e[l] * R->K[l][i];
+  }
   for (int i = 0; i < NY; i++) {
     const double e = E[i] * R->h;
     const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
@@ -865,6 +894,34 @@ static inline __attribute__((always_inline)) double rk_error(const rk_run *R, co
     const double r = fabs(e) / sc;
     if (r > en) en = r;
   }
+  return en < 1e10 ? en : 1e10; /* NaN too */
+}
+
+/* rk_error for Bogacki-Shampine (the hot path), components 0-3 in two pairs: the same
+ * numbers. */
+_Static_assert(NY == 5, "rk_error_bs32 and hermite_state are written for 5 states");
+static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *R, const double *atol,
+                                                                  const double *off, const double *cap,
+                                                                  double rtol) {
+  const double e0 = BS32.e[0], e1 = BS32.e[1], e2 = BS32.e[2], e3 = BS32.e[3], h = R->h;
+  v2d en2 = {0.0, 0.0};
+  for (int i = 0; i < 4; i += 2) {
+    const v2d E = e0 * v2_ld(&R->K[0][i]) + e1 * v2_ld(&R->K[1][i]) + e2 * v2_ld(&R->K[2][i]) +
+                  e3 * v2_ld(&R->K[3][i]);
+    const v2d o = v2_ld(off + i);
+    const v2d a0 = v2_abs(v2_ld(R->y + i) - o), a1 = v2_abs(v2_ld(R->y1 + i) - o);
+    const v2d a = v2_sel(a0 > a1, a0, a1), cp = v2_ld(cap + i);
+    const v2d sc = v2_ld(atol + i) + rtol * v2_sel(a < cp, a, cp);
+    const v2d r = v2_abs(E * h) / sc;
+    en2 = v2_sel(r > en2, r, en2);
+  }
+  double en = en2[1] > en2[0] ? en2[1] : en2[0];
+  const int i = 4;
+  const double E = e0 * R->K[0][i] + e1 * R->K[1][i] + e2 * R->K[2][i] + e3 * R->K[3][i];
+  const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
+  const double a = a0 > a1 ? a0 : a1;
+  const double r = fabs(E * h) / (atol[i] + rtol * (a < cap[i] ? a : cap[i]));
+  if (r > en) en = r;
   return en < 1e10 ? en : 1e10; /* NaN too */
 }
 
@@ -878,18 +935,16 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
   const int nS = R->nS;
   size_t k = *next;
   if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
-    double hc[3][NY]; /* the state's Hermite (used for BS32) */
-    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], hc);
+    herm5 hc; /* the state's Hermite (used for BS32) */
+    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], &hc);
     do {
       const double th = (s->t[k] - R->t) / R->h;
       if (th >= 1.0) {
         memcpy(R->yo, R->y1, sizeof R->yo);
         if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
       } else {
-        if (tb == &BS32 && !nS) /* the state: fixed length, no aliasing (the hot path) */
-          hermite_state(th, R->y, (const double(*)[NY])hc, 0, R->yo);
-        else if (tb == &BS32)
-          hermite_state(th, R->y, (const double(*)[NY])hc, 1, R->yo);
+        if (tb == &BS32) /* the state: fixed length, no aliasing (the hot path) */
+          hermite_state(th, &hc, R->yo);
         else
           dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
         if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
@@ -976,7 +1031,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
   size_t next = 1;
   R->t = s->t[0];
   const double tend = s->t[s->n - 1];
-  R->h = fmin(hmax, 0.1 * (s->t[1] - s->t[0]));
+  R->h = min2(hmax, 0.1 * (s->t[1] - s->t[0]));
   int rejected_last = 0, kink_tries = 0, st;
   double h_plan = R->h;
   /* A linear interpolant (a replayed V_ref, input.interp = linear) has a kink at every
@@ -994,7 +1049,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
     }
     /* the smallest step: about 45 ulp of t; a step across the anti-windup switch (z_I's rate
      * jumps there) must be shorter than atol_zI / |e|, a few 1e-13 s at rtol = atol = 1e-10 */
-    const double hmin = 1e-14 * fmax(1.0, fabs(R->t));
+    const double hmin = 1e-14 * max2(1.0, fabs(R->t));
     if (R->h < hmin)
       return pf_seterr(err, PF_ERR_INTEGRATOR,
                        "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.4f deg, "
@@ -1010,14 +1065,14 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       rejected_last = 1;
       continue;
     }
-    const double en = rk_error(R, atol, off, cap, rtol);
+    const double en = R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
     if (en <= 1.0) {
       /* A kink inside the step: end the step just past it instead, so that only the
        * step's last stage (no weight in the solution) lies beyond it and the next step
        * starts on the new branch. The secant estimate is refined by the retries. */
       const double th = kink_fraction(R->g0, R->g1);
       if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-        const double eps = fmax(PF_KINK_EPS * R->h, hmin);
+        const double eps = max2(PF_KINK_EPS * R->h, hmin);
         const double hk = th * R->h + eps;
         if (hk < R->h - eps) {
           if (kink_tries++ == 0) h_plan = R->h;
@@ -1039,9 +1094,9 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       double fac = en > 0 ? 0.9 * errfac(R->tb, en, expo) : 5.0;
       if (fac > 5.0) fac = 5.0;
       if (rejected_last && fac > 1.0) fac = 1.0;
-      R->h = fmin(hmax, R->h * fac);
-      if (kink_tries) R->h = fmin(hmax, fmax(R->h, h_plan)); /* resume the step planned before */
-      else if (h_knot > 0.0 && fac >= 1.0) R->h = fmin(hmax, fmax(R->h, h_knot));
+      R->h = min2(hmax, R->h * fac);
+      if (kink_tries) R->h = min2(hmax, max2(R->h, h_plan)); /* resume the step planned before */
+      else if (h_knot > 0.0 && fac >= 1.0) R->h = min2(hmax, max2(R->h, h_knot));
       kink_tries = 0;
       rejected_last = 0;
     } else {
