@@ -1,8 +1,8 @@
 /*
  * plant_rhs.h: the right-hand side of the dynamic plant (docs/model.md sections 3-9) and
  * the outputs at a sample, as inline functions for the integrator (simulate.c includes
- * this, and only it): the hot path pays no call, and the compiler sees the constant
- * arguments (no switching functions wanted, no record wanted). The derivatives for the
+ * this, and slide.c for the sliding mode): the hot path pays no call, and the compiler
+ * sees the constant arguments (no switching functions wanted, no record wanted). The derivatives for the
  * forward sensitivities stay in plant.c. Not installed, not public.
  *
  * The a1-only quantities (kF, kW1 per newton of weight, tendon length l5) come from the
