@@ -107,6 +107,10 @@ void cli_summary_add(cli_summary *s, const char *name, double v, const char *uni
  * the display-unit conversion's rounding (pf_format_display, 4 units in the last place). */
 int cli_summary_writer(FILE *f, void *user);
 
+/* Reads exactly n finite decimal numbers (pf_strtod_decimal) separated by sep from text
+ * into v, e.g. "40,25,20". 0 on success, -1 otherwise (v is then partly written). */
+int cli_parse_doubles(const char *text, char sep, double *v, int n);
+
 /* Parses "a,b,c" into up to max strings (pointers into buf, which is modified). */
 int cli_split(char *buf, char sep, char **out, int max);
 

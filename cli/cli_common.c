@@ -225,6 +225,19 @@ int cli_summary_writer(FILE *f, void *user) {
   return ferror(f) ? PF_ERR_IO : PF_OK;
 }
 
+int cli_parse_doubles(const char *text, char sep, double *v, int n) {
+  const char *p = text;
+  for (int i = 0; i < n; i++) {
+    char *end;
+    errno = 0;
+    v[i] = pf_strtod_decimal(p, &end);
+    if (end == p || errno == ERANGE || !isfinite(v[i])) return -1;
+    if (*end != (i + 1 < n ? sep : '\0')) return -1;
+    p = end + 1;
+  }
+  return 0;
+}
+
 int cli_split(char *buf, char sep, char **out, int max) {
   int n = 0;
   char *s = buf;
@@ -303,7 +316,7 @@ static int in_range(double v, double lo, double hi, int flags) {
 static int strict_double(const char *text, double *v) {
   char *end = NULL;
   errno = 0;
-  *v = text ? strtod(text, &end) : NAN;
+  *v = text ? pf_strtod_decimal(text, &end) : NAN;
   return text && end != text && !*end && errno != ERANGE && isfinite(*v);
 }
 

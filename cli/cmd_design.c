@@ -118,7 +118,7 @@ static const unit_def U_ANGLE[] = {{"deg", PF_PI / 180}, {"rad", 1}, {NULL, 0}};
 static int parse_qty(const cli_ctx *c, const char *opt, const char *text, const unit_def *u,
                      double lo, double hi, double *v) {
   char *end;
-  const double x = strtod(text, &end);
+  const double x = pf_strtod_decimal(text, &end);
   if (end == text || !isfinite(x))
     return cli_usage_error(c, "%s '%s': expected a number with a unit (%s)", opt, text, u[0].name);
   while (*end == ' ') end++;
@@ -256,7 +256,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'N': if (cli_parse_long(c, "--robust", optarg, 1, 256, &iv)) return CLI_USAGE; a->o.robust = (int)iv; break;
     case 'B': {
       char *end;
-      const double f = strtod(optarg, &end);
+      const double f = pf_strtod_decimal(optarg, &end);
       if (end == optarg || *end || !(f > 1 && f <= 10))
         return cli_usage_error(c, "--robust-box '%s': expected a factor in (1, 10]", optarg);
       a->o.robust_factor = f;
@@ -266,7 +266,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'G': if (cli_parse_long(c, "--setpoints", optarg, 1, PF_DESIGN_MAXLEVELS, &iv)) return CLI_USAGE; a->o.setpoints = (int)iv; break;
     case 'K': {
       char *end;
-      const double v = strtod(optarg, &end);
+      const double v = pf_strtod_decimal(optarg, &end);
       if (end == optarg || *end || !(v > 0 && v <= 1))
         return cli_usage_error(c, "--max-corr '%s': expected a number in (0, 1] (1 = no cap)", optarg);
       a->o.max_corr = v;

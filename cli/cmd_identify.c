@@ -124,7 +124,7 @@ static int parse_sigma(const cli_ctx *c, const char *arg, pf_id_options *o) {
     *eq = '\0';
     const char *k = items[i], *v = eq + 1;
     char *end;
-    double x = strcmp(v, "off") == 0 ? 0.0 : strtod(v, &end);
+    double x = strcmp(v, "off") == 0 ? 0.0 : pf_strtod_decimal(v, &end);
     if (strcmp(v, "off") != 0 && (end == v || *end || !isfinite(x) || x < 0))
       return cli_usage_error(c, "--sigma %s=%s: expected a number >= 0 (or 'off')", k, v);
     if (!strcmp(k, "force_N")) {
@@ -154,7 +154,7 @@ static int parse_loss(const cli_ctx *c, const char *arg, pf_id_options *o) {
   if (colon) {
     *colon = '\0';
     char *end;
-    a = strtod(colon + 1, &end);
+    a = pf_strtod_decimal(colon + 1, &end);
     if (end == colon + 1 || *end || !(a > 0) || !isfinite(a))
       return cli_usage_error(c, "--loss %s: the scale after ':' must be a number > 0", arg);
   }

@@ -71,7 +71,7 @@ static int parse_real(const char *s, double *out, const char **rest) {
   char *end;
   errno = 0;
   if (!s || !*s || isspace((unsigned char)*s)) return -1;
-  double v = strtod(s, &end);
+  double v = pf_strtod_decimal(s, &end);
   if (end == s || errno == ERANGE || !isfinite(v)) return -1;
   *out = v;
   *rest = end;

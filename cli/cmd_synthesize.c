@@ -306,8 +306,7 @@ typedef struct syn_args {
 } syn_args;
 
 static int parse_band(const cli_ctx *c, const char *t, double v[4]) {
-  char extra;
-  if (sscanf(t, "%lf:%lf:%lf:%lf%c", &v[0], &v[1], &v[2], &v[3], &extra) != 4 ||
+  if (cli_parse_doubles(t, ':', v, 4) ||
       !(v[0] < v[1]) || !(v[2] < v[3]))
     return cli_usage_error(c, "--posture-band '%s': expected QM0:QM1:QP0:QP1 in deg with "
                               "QM0 < QM1 and QP0 < QP1", t);
@@ -395,8 +394,7 @@ static int syn_finger(cli_ctx *c, const syn_args *a, pf_finger *fg, char *label,
   pf_finger_default(fg);
   if (a->fspec) {
     double v[3];
-    char extra;
-    if (sscanf(a->fspec, "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &extra) != 3 ||
+    if (cli_parse_doubles(a->fspec, ',', v, 3) ||
         !(v[0] > 0 && v[1] > 0 && v[2] > 0) || !isfinite(v[0] + v[1] + v[2]))
       return cli_usage_error(c, "--finger %s: expected three positive lengths in mm, e.g. 40,25,20", a->fspec);
     fg->L_p = v[0] * 1e-3;

@@ -14,7 +14,8 @@
  *     the column as the file spells it). A one-field header containing ';' is a
  *     semicolon-separated (European locale) export and is refused with "use commas".
  *   - Only the columns we use are parsed; other columns may hold anything. A cell must be
- *     a finite number that strtod consumes completely (after trimming blanks).
+ *     finite decimal number (pf_strtod_decimal: no hex, inf or nan) consumed completely
+ *     (after trimming blanks).
  *   - Outputs never contain NaN/Inf and are written with pf_write_atomic (status/pf_file.h).
  */
 #include "pf_model.h"
@@ -361,9 +362,12 @@ static void cb_field(void *s, size_t len, void *user) {
     rd_fail(c, PF_ERR_PARSE, msg);
     return;
   }
-  char *end;
-  double v = strtod(cell, &end);
-  if (end == cell || *end) {
+  char *end, *end_any;
+  double v = pf_strtod_decimal(cell, &end);
+  /* inf and nan spellings (strtod reads them) are named non-finite below; hex is no number */
+  if ((end == cell || *end) && (!isfinite(strtod(cell, &end_any)) && end_any != cell && !*end_any)) {
+    v = NAN;
+  } else if (end == cell || *end) {
     snprintf(msg, sizeof msg, "%s:%d:%d: '%.200s' is not a number (column %s)", c->path, c->lineno,
              j + 1, cell, col_name(c, k));
     rd_fail(c, PF_ERR_PARSE, msg);

@@ -400,9 +400,11 @@ static int parse_value_in(int i, const char *name, char *buf, double *v, int *pl
     *v = NAN;
     return PF_OK;
   }
-  char *end;
+  char *end, *end_any;
   errno = 0;
-  double x = strtod(s, &end);
+  double x = pf_strtod_decimal(s, &end);
+  if (end == s && !isfinite(strtod(s, &end_any)) && end_any != s) /* inf, nan: named as such */
+    return pf_seterr(err, PF_ERR_PARSE, "non-finite value '%s' for %s", s, d->name);
   if (end == s)
     return pf_seterr(err, PF_ERR_PARSE, "'%s' is not a number (%s needs %s%s)", s, d->name,
                      dims[e->dim].noun, (e->flags & F_AUTO) ? " or auto" : "");

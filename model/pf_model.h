@@ -486,6 +486,13 @@ void pf_run_free(pf_run_data *run);
 /* Value of a "# key = value" header comment, NULL if absent. */
 const char *pf_run_meta(const pf_run_data *run, const char *key);
 
+/* strtod for decimal numbers only: [+-]digits[.digits][(e|E)[+-]digits], ".5" and "5."
+ * allowed; hexadecimal (0x..), inf and nan are not numbers (*end = s, returns 0). Leading
+ * blanks are skipped; *end (may be NULL) points after the number, the caller checks what
+ * follows. Out of range: +-HUGE_VAL or 0 and errno = ERANGE, as strtod. Used for every
+ * number a user writes (model/number.c). */
+double pf_strtod_decimal(const char *s, char **end);
+
 /* A CSV table read with libcsv (pf_csv_table_read): the small data files of the front ends
  * (finger sets, path points). Cells are kept as trimmed text with their physical line. */
 typedef struct pf_csv_table {

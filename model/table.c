@@ -218,7 +218,7 @@ pf_status pf_csv_table_number(const pf_csv_table *t, size_t row, int col, double
   if (!s) return pf_seterr(err, PF_ERR_INVALID, "pf_csv_table_number: no cell (%zu, %d)", row, col);
   char *end;
   errno = 0;
-  const double x = strtod(s, &end);
+  const double x = pf_strtod_decimal(s, &end);
   if (end == s || *end || errno == ERANGE || !isfinite(x))
     return pf_seterr(err, PF_ERR_PARSE, "%s:%d:%d: '%.200s' is not a finite number (column %s)", t->path,
                      t->line[row], col + 1, s, t->col[col]);
