@@ -142,7 +142,8 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
 /* A single-valued option (a file, a directory, a fit list) given once: stores optarg in
  * *slot, or, when *slot is already set, returns the usage error "--NAME given twice
  * ('A' and 'B'); it takes one value" (NAME from opts by the option's value ch): the
- * first one would be ignored silently (--params A --params B is not A then B). */
+ * first one would be ignored silently (--params A --params B is not A then B). An
+ * empty value ("--input ''") is the usage error "--NAME: empty value". */
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch);
 
 /* Flags of cli_parse_double: the bound itself is excluded. */

@@ -383,13 +383,15 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
 }
 
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch) {
+  const char *name = "?";
+  for (const struct option *o = opts; o->name; o++)
+    if (o->val == ch) { name = o->name; break; }
+  /* --input "": no file, word or list is empty (else the message would be ": cannot open") */
+  if (!optarg[0]) return cli_usage_error(c, "--%s: empty value (expected a file name or value)", name);
   if (!*slot) {
     *slot = optarg;
     return CLI_OK;
   }
-  const char *name = "?";
-  for (const struct option *o = opts; o->name; o++)
-    if (o->val == ch) { name = o->name; break; }
   return cli_usage_error(c, "--%s given twice ('%s' and '%s'); it takes one value", name, *slot, optarg);
 }
 

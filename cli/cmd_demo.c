@@ -33,7 +33,7 @@ static void help(void) {
          "  DIR/synthesis/             linkage synthesis for a 95th-percentile index finger\n\n"
          "  --out DIR    output directory (default out)\n"
          "  --data DIR   the shipped datasets directory (default datasets)\n"
-         "  --quick      a faster first look (about a third of the time): identification\n"
+         "  --quick      a faster first look (about 60 %% of the CPU time): identification\n"
          "               without the validation run, design without its verification fit and\n"
          "               with one comparison run, a 5 x 5 sensitivity grid instead of 9 x 9,\n"
          "               synthesis with 40 generations instead of 120\n"

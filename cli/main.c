@@ -41,7 +41,8 @@ static void usage(FILE *f) {
           "       pamfinger --version\n\nCommands:\n",
           PF_VERSION);
   for (int i = 0; i < NCMDS; i++) fprintf(f, "  %-12s %s\n", cmds[i].name, cmds[i].summary);
-  fprintf(f, "\nExit status: 0 success, 1 failure (bad input, failed simulation or fit), 2 usage error.\n");
+  fprintf(f, "\nExit status: 0 success, 1 failure (bad input, failed simulation or fit), 2 usage error,\n"
+             "130 interrupted by SIGINT (Ctrl-C), 143 by SIGTERM (128 + the signal: no output written).\n");
 }
 
 /* Results printed on stdout must have reached it (a full disk, a closed pipe): a lost

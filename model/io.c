@@ -613,6 +613,7 @@ pf_status pf_run_read_columns(const char *path, const char *columns, pf_run_data
   FILE *f = fopen(path, "rb");
   if (!f) {
     free(mapbuf);
+    if (!path[0]) return pf_seterr(err, PF_ERR_IO, "empty file name"); /* not ": cannot open" */
     return pf_seterr(err, PF_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
   }
   struct csv_parser p;

@@ -187,8 +187,12 @@ static const entry table[] = {
     R("flow.b", flow.b, D_NONE, "", "", 1, 0, 1, 1, 1, 0.39, "ISO 6358 critical pressure ratio"),
     R("flow.laminar_ratio", flow.laminar_ratio, D_NONE, "", "", 1, 0, 1, 1, 1, 0.999, "pressure ratio where the laminar branch starts"),
 
-    R("environment.T", environment.T, D_TEMP, "K", "K", 1, 0, 2000, 1, 0, 293.15, "air temperature"),
-    R("environment.p_atm", environment.p_atm, D_PRESSURE, "Pa", "kPa", 1e3, 0, 1e7, 1, 0, 101325.0, "atmospheric pressure"),
+    /* air around a rubber muscle: 150..500 K covers any lab, cold chamber or oven the
+     * rubber survives (1 K or 2000 K is a typing error, not an experiment) */
+    R("environment.T", environment.T, D_TEMP, "K", "K", 1, 150, 500, 0, 0, 293.15, "air temperature"),
+    /* ambient pressure: 10 kPa (higher than any mountain, ~16 km up) to 1 MPa (beyond
+     * any hyperbaric chamber); 1 Pa, a vacuum, is a unit error (kPa meant) */
+    R("environment.p_atm", environment.p_atm, D_PRESSURE, "Pa", "kPa", 1e3, 1e4, 1e6, 0, 0, 101325.0, "atmospheric pressure"),
     R("environment.R", environment.R, D_GASCONST, "J/(kg K)", "J/(kg K)", 1, 0, 1e5, 1, 0, 287.2, "gas constant of air"),
     R("environment.rho0", environment.rho0, D_DENSITY, "kg/m^3", "kg/m^3", 1, 0, 1e3, 1, 0, 1.18, "air density at normal conditions"),
     R("environment.g", environment.g, D_ACCEL, "m/s^2", "m/s^2", 1, 0, 100, 0, 0, 9.81, "gravity (acts along +y)"),
@@ -832,7 +836,8 @@ pf_status pf_params_load(const char *path, pf_params *p, pf_param_origins *origi
   int st = PF_OK;
   c->f = fopen(path, "rb");
   if (!c->f) {
-    st = pf_seterr(err, PF_ERR_IO, "%s: cannot open parameter file: %s", path, strerror(errno));
+    st = path[0] ? pf_seterr(err, PF_ERR_IO, "%s: cannot open parameter file: %s", path, strerror(errno))
+                 : pf_seterr(err, PF_ERR_IO, "empty parameter file name");
     goto done;
   }
   int rc = ini_parse_stream(ld_reader, c, ld_handler, c);

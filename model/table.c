@@ -171,6 +171,7 @@ pf_status pf_csv_table_read(const char *path, pf_csv_table *t, pf_error *err) {
     return pf_seterr(err, PF_ERR_INVALID, "%.200s...: file name longer than %d bytes", path, (int)sizeof t->path - 1);
   snprintf(t->path, sizeof t->path, "%s", path);
   FILE *f = fopen(path, "rb");
+  if (!f && !path[0]) return pf_seterr(err, PF_ERR_IO, "empty file name");
   if (!f) return pf_seterr(err, PF_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
   struct stat st;
   if (fstat(fileno(f), &st) == 0 && S_ISDIR(st.st_mode)) {

@@ -9,7 +9,8 @@
 # transaction: a part that fails (here the identification, on a broken copy of its data)
 # stops the demo, exit 1 naming the part, and leaves DIR exactly as it was: the earlier
 # parts' reports (which ran fine) are not committed, the old index and reports stay, no
-# temp file, no new directory.
+# temp file, no new directory. An empty file name, a physically absurd environment
+# value (p_atm = 1 Pa) are clear errors; the usage lists the exit statuses 130 and 143.
 # Usage: bash test_ux_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF="$1"; SRC="$2"
@@ -89,6 +90,23 @@ cmp -s o.before o.after || fail "demo: a failed demo changed o/: $(diff o.before
 expect 1 "failed (exit 1)" -- "$PF" demo --quick --data data --out newo
 [ -e newo ] && fail "demo: a failed demo left its new output directory: $(find newo | head -3)"
 no_temps "a failed demo"
+
+# --- an empty file name names the option (not ": cannot open"); a repeatable file option
+# (--data) and a library reader say "empty file name"
+expect 2 "pamfinger simulate: error: --input: empty value" -- "$PF" simulate --input "" --output e.csv
+expect 2 "--params: empty value" -- "$PF" params --params ""
+expect 1 "empty file name" -- "$PF" identify --data "" --out e.ini
+grep -q ": cannot open" err.txt && fail "identify --data '': $(cat err.txt)"
+[ -e e.csv ] || [ -e e.ini ] && fail "empty file name: an output was written"
+
+# --- physically absurd environment values are refused with the range
+expect 1 "environment.p_atm = 1Pa is out of range (expected >= 10000 Pa" -- "$PF" params --set environment.p_atm=1Pa
+expect 1 "environment.T" -- "$PF" params --set environment.T=2000K
+expect 0 "" -- "$PF" params --set environment.p_atm=33.7kPa --set environment.T=250K
+
+# --- the top-level usage documents every exit status, the signal ones included
+"$PF" --help >out.txt 2>&1
+grep -q "130" out.txt && grep -q "143" out.txt || fail "usage: no exit status 130/143: $(tail -3 out.txt)"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
 echo "all ux CLI checks passed"
