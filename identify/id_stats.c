@@ -398,9 +398,14 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
   }
   res->s2_expected = sn / (double)m;
   if (!(rc >= 1e-14)) {
-    snprintf(res->cov_msg, sizeof res->cov_msg,
-             "the Jacobian is rank deficient (reciprocal condition number of J^T J %.3g < 1e-14)",
-             rc);
+    int len = snprintf(res->cov_msg, sizeof res->cov_msg,
+                       "the Jacobian is rank deficient (reciprocal condition number of J^T J "
+                       "%.3g < 1e-14)", rc);
+    for (int j = 0; j < n && len > 0 && (size_t)len < sizeof res->cov_msg; j++)
+      if (A[j * n + j] == 0) /* name who has no effect at all: the usual cause */
+        len += snprintf(res->cov_msg + len, sizeof res->cov_msg - (size_t)len,
+                        "; %s has no effect on any residual of these runs (its Jacobian column "
+                        "is zero): leave it out of --fit", pf_param_info(P->idx[j])->name);
     return PF_OK;
   }
   for (int i = 0; i < n * n; i++) C[i] = res->s2 * Ai[i];

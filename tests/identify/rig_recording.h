@@ -43,6 +43,21 @@ static inline void rig_start_off(gsl_rng *rng, pf_params *p) {
     *pp[j] *= 1 + (gsl_rng_uniform(rng) < 0.5 ? -1 : 1) * (0.05 + 0.1 * gsl_rng_uniform(rng));
 }
 
+/* Flexion steps: from 15 deg, after 0.15 s a step every hold_s, levels alternating in
+ * 30..50 and 15..28 deg (uniform draws of rng), 80-ms cosine ramps; a in rad. */
+static inline void rig_steps(gsl_rng *rng, const double *t, size_t n, double hold_s, double *a) {
+  double from = 15, to = 30 + 20 * gsl_rng_uniform(rng), t0 = 0.15;
+  int high = 1;
+  for (size_t i = 0; i < n; i++) {
+    if (t[i] >= t0 + hold_s) {
+      t0 += hold_s, from = to, high = !high;
+      to = high ? 30 + 20 * gsl_rng_uniform(rng) : 15 + 13 * gsl_rng_uniform(rng);
+    }
+    const double u = t[i] < t0 ? 0 : fmin(1, (t[i] - t0) / 0.08);
+    a[i] = (from + (to - from) * 0.5 * (1 - cos(PF_PI * u))) * PF_PI / 180;
+  }
+}
+
 /* Fills a[0..n-1] (rad) at the times t (s). */
 typedef void (*rig_angle_fn)(gsl_rng *rng, const double *t, size_t n, double *a);
 

@@ -19,15 +19,7 @@
 
 /* Steps every 0.35 s between alternating levels, as the coverage test's. */
 static void steps_angle(gsl_rng *rng, const double *t, size_t n, double *a) {
-  double from = 15, to = 30 + 20 * gsl_rng_uniform(rng), t0 = 0.15;
-  for (size_t i = 0; i < n; i++) {
-    if (t[i] >= t0 + 0.35) {
-      t0 += 0.35, from = to;
-      to = to >= 30 ? 15 + 13 * gsl_rng_uniform(rng) : 30 + 20 * gsl_rng_uniform(rng);
-    }
-    const double u = t[i] < t0 ? 0 : fmin(1, (t[i] - t0) / 0.08);
-    a[i] = (from + (to - from) * 0.5 * (1 - cos(PF_PI * u))) * PF_PI / 180;
-  }
+  rig_steps(rng, t, n, 0.35, a);
 }
 
 int main(void) {

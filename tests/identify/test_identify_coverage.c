@@ -37,18 +37,7 @@
 
 /* The true angle of recording `rng`: steps between alternating low and high levels. */
 static void true_angle(gsl_rng *rng, const double *t, size_t n, double *a) {
-  double from = 15, to = 30 + 20 * gsl_rng_uniform(rng), t0 = 0.15;
-  int high = 1;
-  for (size_t i = 0; i < n; i++) {
-    if (t[i] >= t0 + HOLD_S) {
-      t0 += HOLD_S;
-      from = to;
-      high = !high;
-      to = high ? 30 + 20 * gsl_rng_uniform(rng) : 15 + 13 * gsl_rng_uniform(rng);
-    }
-    const double u = t[i] < t0 ? 0 : fmin(1, (t[i] - t0) / 0.08);
-    a[i] = (from + (to - from) * 0.5 * (1 - cos(PF_PI * u))) * PF_PI / 180;
-  }
+  rig_steps(rng, t, n, HOLD_S, a);
 }
 
 int main(void) {
