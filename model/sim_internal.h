@@ -179,6 +179,10 @@ pf_status pf__slide_project(ctx *c, double t, double *y, double *S, pf__slide_ob
  * 0 (also where the plant cannot be evaluated); (t, y) must be close enough to the
  * limit that holding V_ref there moves the valve pressure by at most dp_tol (Pa). */
 int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *lambda);
+/* The jump of z_I's sensitivities (S, np blocks of NY) where the command at (t, y), just
+ * past a valve limit, crossed it without sliding and the anti-windup switch changed
+ * z_I's rate there (frozen <-> integrating). PF_OK or a status recorded in c. */
+pf_status pf__freeze_jump(ctx *c, double t, const double *y, double *S);
 /* The limit V_lim of side c->slide, V. */
 double pf__slide_vref(const ctx *c);
 

@@ -287,11 +287,12 @@ static double kink_fraction(const double *g0, const double *g1) {
 
 /* A step that ends near a valve limit (g[2] = u - V_min, g[3] = u - V_max), where the
  * anti-windup switch of docs/model.md section 5 sits and a sliding mode may start
- * (slide_update): the command is at most this step's change of it away from the limit,
- * or crossed it. The error estimate rejects most attempts whose stages straddle the
+ * (slide_update): 2 if it crossed it, 1 if the command is at most this step's change
+ * of it away from the limit, else 0. The error estimate rejects most attempts whose stages straddle the
  * switch (z_I's rate jumps there), so a sliding solution shows up as accepted steps
  * that approach the limit without crossing it, as well as steps that cross it. */
 static int near_valve_limit(const double *g0, const double *g1) {
+  if (g0[2] * g1[2] < 0.0 || g0[3] * g1[3] < 0.0) return 2; /* crossed */
   return fabs(g1[2]) <= fabs(g1[2] - g0[2]) || fabs(g1[3]) <= fabs(g1[3] - g0[3]);
 }
 
@@ -1006,7 +1007,8 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
  * constraint, and the mode ends where h0 or h1 (the step's end switching functions)
  * is no longer positive. Otherwise, when the step ended near a valve limit (near),
  * sliding starts where both sides of the switch push into it and the limit is within
- * reach (dp_tol: the valve pressure tolerance, Pa). A change of mode re-evaluates the
+ * reach (dp_tol: the valve pressure tolerance, Pa); a step that crossed the limit
+ * without sliding (near = 2) makes z_I's sensitivities jump (pf__freeze_jump). A change of mode re-evaluates the
  * first stage and the switching functions at the step's end in the new mode. */
 static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int near, size_t k0,
                                                         size_t k1, double dp_tol, pf_error *err) {
@@ -1025,7 +1027,9 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
     if (!o.last) return PF_OK;
     c->slide = 0;
   } else {
-    if (!near || !(c->slide = pf__slide_entry(c, R->t, R->y, dp_tol, NULL))) return PF_OK;
+    if (!near) return PF_OK;
+    if (!(c->slide = pf__slide_entry(c, R->t, R->y, dp_tol, NULL))) /* no sliding: a crossing? */
+      return near == 2 && R->nS && pf__freeze_jump(c, R->t, R->y, R->S) != PF_OK ? fail_msg(c, err) : PF_OK;
     s->st.slides++;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, NULL) != PF_OK) return fail_msg(c, err);
   }
@@ -1107,7 +1111,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
           continue;
         }
       }
-      const int near = ai && !c->slide && near_valve_limit(R->g0, R->g1);
+      const int near = ai && !c->slide ? near_valve_limit(R->g0, R->g1) : 0;
       const size_t k0 = next;
       if ((st = rk_accept(c, R, &next, err)) != PF_OK) return st;
       if (h_knot > 0.0 && next < s->n) R->t = s->t[next - 1]; /* exactly on the sample */

@@ -26,6 +26,10 @@
  * z_I frozen) or h1 (lambda -> 1: the integrating side turns inwards, u returns to the
  * linear range) changes sign; while sliding they are the switching functions g[2] and
  * g[3], so the kink logic of the integrator locates the exit like any other kink.
+ *
+ * Where the command crosses a limit without sliding, z_I's rate jumps between e and 0
+ * and its sensitivities jump by (f- - f+) dtau/dtheta, the event time's derivative
+ * (pf__freeze_jump); the other states' rates are continuous there.
  */
 #include "plant_rhs.h"
 
@@ -126,6 +130,38 @@ int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *la
   if (!(0.5 * p->valve.K_V * du * wdt * wdt <= dp_tol)) return 0;
   if (lambda) *lambda = h0 / (h0 + h1);
   return sigma;
+}
+
+pf_status pf__freeze_jump(ctx *c, double t, const double *y, double *S) {
+  const pf_model *m = c->m;
+  const pf_params *p = &m->p;
+  pf_sim *s = c->s;
+  const double Ki = p->controller.Ki;
+  lin L;
+  double dy[NY];
+  int st = pf__plant(c, t, y, dy, NULL, NULL, &L);
+  if (st != PF_OK) return st;
+  const int sigma = fabs(L.u - p->valve.V_min) <= fabs(L.u - p->valve.V_max) ? -1 : 1;
+  const double vl = sigma < 0 ? p->valve.V_min : p->valve.V_max;
+  if (!(sigma * Ki * L.e > 0.0)) return PF_OK; /* integrating on both sides: no switch */
+  const double du = du_frozen(c, &L, dy);
+  /* crossed outwards: integrating before, frozen after (f- - f+ = e in z_I); inwards:
+   * the reverse. The rate of g = u - V_lim on the side before the event: */
+  const int out = sigma * (L.u - vl) > 0.0;
+  const double rate = out ? du + Ki * L.e : du, fjump = out ? L.e : -L.e;
+  if (!(rate != 0.0)) return PF_OK;
+  if (s->ngeo && (st = pf__geo_dirs(m, s, L.a1, 0)) != PF_OK) {
+    c->err_t = L.t; c->err_a1 = L.a1; c->err_l = NAN; c->err_what = st;
+    return st;
+  }
+  const sp_id lim = sigma < 0 ? SP_VMIN : SP_VMAX;
+  for (int j = 0; j < s->np; j++) { /* dtau/dtheta = -(dg/dtheta + grad g . S) / (grad g . f-) */
+    const sp_id id = s->sp[j].id;
+    double *Sj = S + NY * j;
+    const double dg = pf__tangent_u(c, &L, id, id == SP_GEO ? &s->gd[j] : NULL, Sj) - (id == lim ? 1.0 : 0.0);
+    Sj[3] += fjump * (-dg / rate);
+  }
+  return PF_OK;
 }
 
 pf_status pf__slide_project(ctx *c, double t, double *y, double *S, pf__slide_obs *o) {

@@ -17,8 +17,9 @@
  *    replayed V_ref between samples, second order in the sample interval: the
  *    difference at 5 kHz is about 4 times that at 10 kHz (a model difference, e.g. a
  *    sliding right-hand side that does not hold the V_ref it reports, would not shrink).
- * 4. Forward sensitivities through sliding intervals against central differences of
- *    whole simulations.
+ * 4. Forward sensitivities through sliding intervals, and through the freezing and
+ *    resuming of the integrator of a PI loop that saturates without sliding, against
+ *    central differences of whole simulations.
  */
 #include "sim_internal.h"
 #include "pf_math.h"
@@ -189,7 +190,7 @@ static double replay_diff(const pf_params *p0, int fs) {
 }
 
 /* Part 4: sensitivities of F against central differences of whole simulations. */
-static void sens_check(const pf_params *p0, size_t n, const double *a1) {
+static void sens_check(const pf_params *p0, size_t n, const double *a1, int slides) {
   static const char *names[] = {"controller.Kp", "controller.Ki", "valve.V_min", "muscle.E", "valve.zeta",
                                 "valve.omega_n", "flow.C", "linkage.l1", "object.K_obj"};
   enum { NP = sizeof names / sizeof names[0] };
@@ -201,7 +202,7 @@ static void sens_check(const pf_params *p0, size_t n, const double *a1) {
   pf_sim *s = pf_sim_create(n, NULL), *s2 = pf_sim_create(n, NULL);
   CHECK(pf_sim_set_sensitivities(s, NP, idx, &err) == PF_OK);
   CHECK(run(&p, s, n, T, a1, NULL, 0, NULL) == PF_OK);
-  CHECK(pf_sim_get_stats(s)->slides > 0);
+  CHECK((pf_sim_get_stats(s)->slides > 0) == slides);
   double *Fp = malloc(n * sizeof(double));
   for (int j = 0; j < NP; j++) {
     const double *S = pf_sim_sensitivity(s, PF_OUT_F, j);
@@ -260,6 +261,12 @@ int main(void) {
   CHECK(d10 <= F_TOL);
   CHECK(d5 >= 3.0 * d10);
   printf("sensitivities through sliding (steps, Ki = 20, first 2.5 s):\n");
-  sens_check(&q, 2501, A_STEPS);
+  sens_check(&q, 2501, A_STEPS, 1);
+  /* a PI loop that saturates without sliding: z_I's sensitivities jump where the
+   * integrator freezes and resumes (pf__freeze_jump; without the jump 0.2-1.3 off) */
+  pf_params k2 = p;
+  k2.controller.Ki = 2.0;
+  printf("sensitivities through the freeze of the integrator (steps, Ki = 2, first 2.5 s):\n");
+  sens_check(&k2, 2501, A_STEPS, 0);
   PF_TEST_END();
 }
