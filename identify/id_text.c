@@ -457,6 +457,25 @@ typedef struct fit_table {
   int have_corr;
 } fit_table;
 
+/* A row "NAME value se lo hi rel_se_%" of that table: 1 with NAME and rel_se_% (decimal
+ * numbers only, as everything a user may edit), 0 for any other line. */
+static int table_row(const char *buf, char *nm, size_t len, double *rse) {
+  const char *s = buf + strspn(buf, " \t");
+  const size_t k = strcspn(s, " \t");
+  if (k == 0 || k >= len) return 0;
+  memcpy(nm, s, k);
+  nm[k] = '\0';
+  s += k;
+  for (int j = 0; j < 5; j++) {
+    char *end;
+    const double v = pf_strtod_decimal(s, &end);
+    if (end == s || (*end && *end != ' ' && *end != '\t')) return 0;
+    if (j == 4) *rse = v;
+    s = end;
+  }
+  return 1;
+}
+
 static int read_fit_table(FILE *f, const char *path, fit_table *t, pf_error *err) {
   char buf[1024];
   long line = 0;
@@ -470,8 +489,8 @@ static int read_fit_table(FILE *f, const char *path, fit_table *t, pf_error *err
     }
     if (in_table) {
       char nm[64];
-      double v, se, lo, hi, rse;
-      if (sscanf(buf, "%63s %lf %lf %lf %lf %lf", nm, &v, &se, &lo, &hi, &rse) == 6 && strchr(nm, '.')) {
+      double rse;
+      if (table_row(buf, nm, sizeof nm, &rse) && strchr(nm, '.')) {
         if (t->n == PF_ID_MAXP)
           return pf_seterr(err, PF_ERR_PARSE, "%s:%ld: more than %d fitted parameters", path, line, PF_ID_MAXP);
         snprintf(t->name[t->n], sizeof t->name[0], "%s", nm);
@@ -493,7 +512,7 @@ static int read_fit_table(FILE *f, const char *path, fit_table *t, pf_error *err
       s += strcspn(s, " "); /* the row's name */
       for (int j = 0; j < t->n; j++) {
         char *end;
-        t->corr[corr_row * t->n + j] = strtod(s, &end);
+        t->corr[corr_row * t->n + j] = pf_strtod_decimal(s, &end);
         if (end == s)
           return pf_seterr(err, PF_ERR_PARSE, "%s:%ld: correlation row %d: expected %d numbers", path,
                            line, corr_row + 1, t->n);

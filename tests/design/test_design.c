@@ -394,6 +394,17 @@ static void test_robust_cov(const pf_params *p, const pf_id_spec *sp, const pf_i
   CHECK(pf_params_save(path, p, "no table here", NULL) == 0);
   CHECK(pf_id_read_covariance(path, sp, C2, &err) == PF_ERR_PARSE);
   CHECK_STR_CONTAINS(err.msg, "no parameter table");
+  /* numbers in the table are decimal only: a hexadecimal value is not a table row */
+  for (int hex = 0; hex < 2; hex++) {
+    FILE *h = fopen(path, "w");
+    CHECK(h != NULL);
+    fprintf(h, "# parameter value std_error ci95_low ci95_high rel_se_%% se/clas. angle_%% unit\n"
+               "# muscle.E %s 0.01 0.9 1.1 1 1 0 MPa\n[muscle]\n", hex ? "0x1" : "1.05");
+    fclose(h);
+    const pf_status want = hex ? PF_ERR_PARSE : PF_ERR_INVALID; /* decimal: read, then E alone was fitted */
+    CHECK(pf_id_read_covariance(path, sp, C2, &err) == want);
+    CHECK_STR_CONTAINS(err.msg, hex ? "no parameter table" : "was not fitted there");
+  }
   remove(path);
   CHECK(pf_id_read_covariance(path, sp, C2, &err) == PF_ERR_IO);
   pf_test_rm_rf(dir);
