@@ -58,10 +58,13 @@ typedef struct pf_samp {
 
 /* Largest a1 change across one input segment for which the RHS kinematics are taken
  * from the cubic Hermite interpolant of the cached sample values instead of the closed
- * form: the interpolation error is below da^4/384 max|g''''|, i.e. < 1e-9 relative for
- * da <= 0.05 rad with the derivatives of this linkage (|g''''| < ~100); wider segments
- * use the exact closed form. */
-#define PF_HERMITE_MAX_DA 0.05
+ * form; wider segments use the exact closed form. The interpolation error is below
+ * da^4/384 times the largest fourth a1-derivative and matters where the tendon force is
+ * large (bilateral, pushing: F = kF F_x with |F_x| ~ 20 N): measured on a chirp in
+ * extension sampled at 100 Hz, 0.05 rad put 2-3e-4 N into F, 0.02 rad 1.7e-5 N. Only
+ * fast motions sampled slowly have such segments: the shipped 1 kHz inputs move at most
+ * 0.008 rad per sample. */
+#define PF_HERMITE_MAX_DA 0.02
 
 /* What a sensitivity parameter is to the right-hand side. SP_GEO: a dimension of the
  * linkage, entering through kF, kW1 and l5 (differentiated by central differences of the

@@ -33,7 +33,11 @@
  * encoder's quantisation) at 5 kHz with the muscle's volume change, where steps that
  * straddled the input's turns stepped over one-sample blips of the angle (up to 0.1 N) */
 #define NNOISY 8
-#define NALL (NCASE + NHIGH + NNOISY)
+/* and the coarse group: a chirp in extension (15-30 deg, to 8-9 Hz) sampled at 100 Hz
+ * (up to 0.07 rad per sample), bilateral tendon (the tendon pushes: F to -15 N), where
+ * the kinematics' Hermite interpolant over segments up to 0.05 rad wide put 3e-4 N into F */
+#define NCOARSE 6
+#define NALL (NCASE + NHIGH + NNOISY + NCOARSE)
 #define NMAX 10001
 #define F_TOL 1e-4 /* N: the promise */
 
@@ -41,9 +45,10 @@ static pf_rng rng = {0x9E3779B97F4A7C15ULL}; /* the project's one generator, fix
 static double urand(double a, double b) { return a + (b - a) * pf_rng_uniform(&rng); }
 static double lurand(double a, double b) { return exp(urand(log(a), log(b))); }
 
-/* One of six input families on [0, 2] s at fs Hz: slow flexion, steps with ramps,
+/* One of seven input families on [0, 2] s at fs Hz: slow flexion, steps with ramps,
  * a sum of sines, a chirp, a hold at the contact angle then a step, and (kind 5) slow
- * flexion as an encoder records it: Gaussian noise, quantised to 360/1024 deg. */
+ * flexion as an encoder records it: Gaussian noise, quantised to 360/1024 deg, and (kind 6)
+ * a chirp in extension, 15-30 deg. */
 static size_t make_input(int kind, double fs, double *t, double *a) {
   const size_t n = (size_t)(2.0 * fs) + 1;
   const double c = urand(28, 36), A = urand(8, 17), P = urand(1.0, 4.0);
@@ -71,6 +76,7 @@ static size_t make_input(int kind, double fs, double *t, double *a) {
       d = q * floor((c - A * cos(2 * PF_PI * ti / P) + noise) / q + 0.5); /* deg */
       break;
     }
+    case 6: d = 22.5 + 7.5 * sin(2 * PF_PI * (P / 4 + 2.0 * ti) * ti); break; /* to 8-9 Hz */
     default: d = ti < 0.7 ? 20.0 : (ti < 0.8 ? 20.0 + 25.0 * (ti - 0.7) / 0.1 : 45.0); break;
     }
     t[i] = ti;
@@ -125,10 +131,12 @@ int main(void) {
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   long evals = 0;
   for (int c = 0; c < NALL; c++) {
-    const int high = c >= NCASE && c < NCASE + NHIGH, noisy = c >= NCASE + NHIGH;
-    const int ctl = c % 3, kind = noisy ? 5 : (c / 3) % 5, replay = high || (!noisy && c % 7 == 6);
+    const int high = c >= NCASE && c < NCASE + NHIGH, noisy = c >= NCASE + NHIGH && c < NALL - NCOARSE;
+    const int coarse = c >= NALL - NCOARSE;
+    const int ctl = c % 3, kind = noisy ? 5 : coarse ? 6 : (c / 3) % 5;
+    const int replay = high || (!noisy && !coarse && c % 7 == 6);
     static const double rates[4] = {1000, 500, 2000, 250};
-    const double fs = noisy ? 5000 : rates[(c / 2) % 4];
+    const double fs = noisy ? 5000 : coarse ? 100 : rates[(c / 2) % 4];
     pf_params p;
     int st;
     size_t n;
@@ -137,6 +145,7 @@ int main(void) {
       draw_params(&p, ctl);
       if (high) draw_high(&p);
       if (noisy) p.muscle.volume_change = 1;
+      if (coarse) p.linkage.tendon = PF_TENDON_BILATERAL;
       n = make_input(kind, fs, T, A);
       const double vtop = high ? urand(4.0, 10.0) : 0.0, fv = high ? lurand(0.5, 10.0) : 0.0; /* V, Hz */
       if (replay && high) /* a sine of valve commands between 0 and vtop */
@@ -169,7 +178,7 @@ int main(void) {
     if (d > worst) { worst = d; worst_case = c; }
     if (!(d <= F_TOL))
       fprintf(stderr, "case %d (%s%s, %s tendon, input %d at %.0f Hz%s): max |F - F_ref| = %.3g N at t = %.4f s\n",
-              c, high ? "high pressure, " : noisy ? "noisy, " : "", ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID",
+              c, high ? "high pressure, " : noisy ? "noisy, " : coarse ? "coarse, " : "", ctl == 0 ? "P" : ctl == 1 ? "PI" : "PID",
               p.linkage.tendon ? "bilateral" : "unilateral", kind, fs, replay ? ", replay" : "", d, T[at]);
     CHECK(d <= F_TOL);
     run++;
