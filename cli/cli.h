@@ -107,6 +107,10 @@ void cli_summary_add(cli_summary *s, const char *name, double v, const char *uni
  * the display-unit conversion's rounding (pf_format_display, 4 units in the last place). */
 int cli_summary_writer(FILE *f, void *user);
 
+/* Reads exactly n finite decimal numbers (pf_strtod_decimal) separated by sep from text
+ * into v, e.g. "40,25,20". 0 on success, -1 otherwise (v is then partly written). */
+int cli_parse_doubles(const char *text, char sep, double *v, int n);
+
 /* Parses "a,b,c" into up to max strings (pointers into buf, which is modified). */
 int cli_split(char *buf, char sep, char **out, int max);
 
@@ -138,7 +142,8 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
 /* A single-valued option (a file, a directory, a fit list) given once: stores optarg in
  * *slot, or, when *slot is already set, returns the usage error "--NAME given twice
  * ('A' and 'B'); it takes one value" (NAME from opts by the option's value ch): the
- * first one would be ignored silently (--params A --params B is not A then B). */
+ * first one would be ignored silently (--params A --params B is not A then B). An
+ * empty value ("--input ''") is the usage error "--NAME: empty value". */
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch);
 
 /* Flags of cli_parse_double: the bound itself is excluded. */

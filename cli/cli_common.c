@@ -225,6 +225,19 @@ int cli_summary_writer(FILE *f, void *user) {
   return ferror(f) ? PF_ERR_IO : PF_OK;
 }
 
+int cli_parse_doubles(const char *text, char sep, double *v, int n) {
+  const char *p = text;
+  for (int i = 0; i < n; i++) {
+    char *end;
+    errno = 0;
+    v[i] = pf_strtod_decimal(p, &end);
+    if (end == p || errno == ERANGE || !isfinite(v[i])) return -1;
+    if (*end != (i + 1 < n ? sep : '\0')) return -1;
+    p = end + 1;
+  }
+  return 0;
+}
+
 int cli_split(char *buf, char sep, char **out, int max) {
   int n = 0;
   char *s = buf;
@@ -303,7 +316,7 @@ static int in_range(double v, double lo, double hi, int flags) {
 static int strict_double(const char *text, double *v) {
   char *end = NULL;
   errno = 0;
-  *v = text ? strtod(text, &end) : NAN;
+  *v = text ? pf_strtod_decimal(text, &end) : NAN;
   return text && end != text && !*end && errno != ERANGE && isfinite(*v);
 }
 
@@ -370,13 +383,15 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
 }
 
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch) {
+  const char *name = "?";
+  for (const struct option *o = opts; o->name; o++)
+    if (o->val == ch) { name = o->name; break; }
+  /* --input "": no file, word or list is empty (else the message would be ": cannot open") */
+  if (!optarg[0]) return cli_usage_error(c, "--%s: empty value (expected a file name or value)", name);
   if (!*slot) {
     *slot = optarg;
     return CLI_OK;
   }
-  const char *name = "?";
-  for (const struct option *o = opts; o->name; o++)
-    if (o->val == ch) { name = o->name; break; }
   return cli_usage_error(c, "--%s given twice ('%s' and '%s'); it takes one value", name, *slot, optarg);
 }
 

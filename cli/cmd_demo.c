@@ -33,7 +33,7 @@ static void help(void) {
          "  DIR/synthesis/             linkage synthesis for a 95th-percentile index finger\n\n"
          "  --out DIR    output directory (default out)\n"
          "  --data DIR   the shipped datasets directory (default datasets)\n"
-         "  --quick      a faster first look (about a third of the time): identification\n"
+         "  --quick      a faster first look (about 60 %% of the CPU time): identification\n"
          "               without the validation run, design without its verification fit and\n"
          "               with one comparison run, a 5 x 5 sensitivity grid instead of 9 x 9,\n"
          "               synthesis with 40 generations instead of 120\n"
@@ -132,7 +132,7 @@ static int demo_sensitivity(const cli_ctx *c, pf_outset *os, const char *dir, co
                             const char *input, int grid_n) {
   if (!c->quiet) fprintf(stderr, "pamfinger demo: sensitivity study on %s -> %s\n", input, dir);
   pf_params p;
-  static pf_param_origins o;
+  pf_param_origins o;
   if (cli_load_params(c, params, NULL, &p, &o) != CLI_OK) return CLI_FAIL;
   const char *stage = cli_outputs_dir(c, os, "--out", dir);
   if (!stage) return CLI_FAIL;
