@@ -197,6 +197,24 @@ static void print_study(const pf_study *st, int meth, const char *in, int k, con
   printf("reading     %s\n", reading);
 }
 
+/* The study's failed runs: an error (CLI_FAIL) when none but the nominal point ran (row 0
+ * alone is no study), a warning naming the first failure when some did. */
+static int study_failures(cli_ctx *c, const pf_study *st) {
+  const int nom = st->nrun > 1 && st->status[0] == PF_OK;
+  if (st->nfailed + (size_t)nom == st->nrun) {
+    cli_error(c, "none of the %zu runs of the study could be simulated%s; first reason: %s",
+              st->nrun - (size_t)nom, nom ? " (only the nominal point ran)" : "", st->msg[nom]);
+    return CLI_FAIL;
+  }
+  if (st->nfailed) {
+    size_t f0 = 0;
+    while (f0 < st->nrun && st->status[f0] == PF_OK) f0++;
+    cli_warn(c, "%zu of %zu runs could not be simulated and are excluded (first: run %zu: %s)", st->nfailed,
+             st->nrun, f0, st->msg[f0]);
+  }
+  return CLI_OK;
+}
+
 int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
   cli_init(&c, "sensitivity", outer);
@@ -323,19 +341,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_progress_end(&prog);
   if (rs == PF_ERR_CANCELLED && cli_interrupted()) goto done; /* exit 128 + signal, no output */
   if (rs != PF_OK) { cli_error(&c, "%s", err.msg); goto done; }
-  /* the nominal point (row 0) alone is no study: every varied run failed */
-  if (st->nfailed + (st->nrun > 1 && st->status[0] == PF_OK) == st->nrun) {
-    const int nom = st->nrun > 1 && st->status[0] == PF_OK;
-    cli_error(&c, "none of the %zu runs of the study could be simulated%s; first reason: %s",
-              st->nrun - (size_t)nom, nom ? " (only the nominal point ran)" : "", st->msg[nom]);
-    goto done;
-  }
-  if (st->nfailed) {
-    size_t f0 = 0;
-    while (f0 < st->nrun && st->status[f0] == PF_OK) f0++;
-    cli_warn(&c, "%zu of %zu runs could not be simulated and are excluded (first: run %zu: %s)", st->nfailed,
-             st->nrun, f0, st->msg[f0]);
-  }
+  if (study_failures(&c, st) != CLI_OK) goto done;
   if (!c.quiet) print_study(st, meth, in, k, par);
   if (csv && pf_study_write_csv(csv_st, st, &err) != PF_OK) { cli_error(&c, "--csv %s: %s", csv, err.msg); goto done; }
   if (rep) {
