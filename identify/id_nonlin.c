@@ -10,15 +10,16 @@
  * For each fitted parameter j this probes both ends of its interval, x_j -+ t se_j, along
  * the quadratic model's profile path (the other parameters follow A^-1 e_j), where that
  * model predicts a rise of 1/2 (t se_j)^2 / (A^-1)_jj. Where the simulated rise exceeds
- * nonlin_refine x the prediction the path has left a curved valley: one Gauss-Newton step
- * of the other parameters (x_j held, Jacobian at the probe) moves back towards the
- * profile, and the lower of the two costs counts. The lower ratio of the two ends is
+ * nonlin_refine x the prediction the path has left a curved valley: up to NONLIN_GN_STEPS
+ * Gauss-Newton steps of the other parameters (x_j held; the estimate's Jacobian as a chord,
+ * so a step costs one plain simulation, not a sensitivity run) move back towards the
+ * profile, and the lowest cost counts. The lower ratio of the two ends is
  * res->nonlin[j]; below options.nonlin_limit id_diag.c flags the parameter
  * (PF_ID_FLAG_NONLIN): the data allow values beyond that end of the interval. A probe
  * that leaves the bounds is shortened to the bound (the prediction with it); a probe the
  * model cannot simulate is a ratio of 0 (the interval reaches where the model fails).
  *
- * Cost: 2n simulations (plus one Jacobian and one simulation per refined end) at the
+ * Cost: 2n plain simulations (plus one per profile step) at the
  * coarse tolerance (fit_rtol without a coarse phase), against a reference simulation of
  * the estimate at the same tolerance: the integration's cost noise there (~1e-3) is far
  * below the rise being measured (t^2/2 ~ 1.9).
@@ -38,7 +39,8 @@
 typedef struct probe {
   id_lane *L;
   const double *x;  /* estimate */
-  double *r, *Jp;   /* m residuals, m x n Jacobian at a probe */
+  double *r;        /* m residuals at a probe */
+  const double *J;  /* m x n weighted Jacobian at the estimate (the profile steps' chord) */
   double c0;        /* cost at the estimate (same tolerance) */
 } probe;
 
@@ -62,19 +64,21 @@ static double inside_fraction(const id_prob *P, const double *x, const double *d
   return fmax(f, 0);
 }
 
-/* One Gauss-Newton step of every parameter but j from xp (x_j held), clipped to the
- * bounds: xp moves there and *cost is its cost; non-zero if the Jacobian, the step or the
+/* One Gauss-Newton step of every parameter but j from xp (x_j held) with the estimate's
+ * Jacobian (a chord step: the valley's direction changes little over an interval, and a
+ * Jacobian at the probe cost a sensitivity simulation, 40 % of a fit's time), clipped to
+ * the bounds: xp moves there and *cost is its cost; non-zero if the step or the
  * simulation failed (then xp and *cost are untouched). */
 static int refine(probe *pr, int j, double *xp, double *cost) {
   const id_prob *P = pr->L->P;
   const int n = P->n, k = n - 1;
-  if (k < 1 || id_jac_cb(xp, pr->r, pr->Jp, pr->L) != 0) return 1;
+  if (k < 1) return 1; /* pr->r holds the residuals at xp (its cost was just taken) */
   double N[PF_ID_MAXP * PF_ID_MAXP] = {0}, g[PF_ID_MAXP] = {0};
   int o[PF_ID_MAXP];
   for (int a = 0, c = 0; a < n; a++)
     if (a != j) o[c++] = a;
   for (long i = 0; i < P->m; i++) {
-    const double *row = pr->Jp + i * n;
+    const double *row = pr->J + i * n;
     for (int a = 0; a < k; a++) {
       g[a] -= row[o[a]] * pr->r[i];
       for (int b = 0; b <= a; b++) N[a * k + b] += row[o[a]] * row[o[b]];
@@ -135,9 +139,8 @@ pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const d
       for (int b = 0; b <= a; b++) A[a * n + b] += J[i * n + a] * J[i * n + b];
   if (id_chol(A, n) != 0) return PF_OK;
   id_chol_inverse(A, n, Ai);
-  probe pr = {L, x, malloc((size_t)m * sizeof(double)), malloc((size_t)m * (size_t)n * sizeof(double)), 0};
-  if (!pr.r || !pr.Jp) {
-    free(pr.r), free(pr.Jp);
+  probe pr = {L, x, malloc((size_t)m * sizeof(double)), J, 0};
+  if (!pr.r) {
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the interval probes");
   }
   const double rtol_fit = L->rtol;
@@ -149,6 +152,6 @@ pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const d
     if (probe_param(&pr, j, Ai, res, &res->nonlin[j]) != PF_OK)
       st = pf_seterr(err, PF_ERR_NOMEM, "out of memory for the interval probes");
   L->rtol = rtol_fit;
-  free(pr.r), free(pr.Jp);
+  free(pr.r);
   return st < 0 ? PF_OK : st;
 }
