@@ -1,7 +1,7 @@
 # lib.sh: helpers shared by the CLI test scripts (sourced, not a test itself).
 # fail MSG...            record a failure
 # expect CODE SUB -- CMD run CMD; its exit code must be CODE and stderr contain SUB
-# no_temps WHAT          no pamfinger temp file (NAME.tmp.XXXXXX) anywhere below .
+# no_temps WHAT          no pamfinger temp file (NAME.tmp. and six random characters, mkstemp's template) anywhere below .
 fails=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
 # shortest FILE...       every number of the CSV files (comment lines skipped) is the
