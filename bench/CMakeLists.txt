@@ -17,3 +17,7 @@ if(TARGET bench_identify)
   target_compile_definitions(bench_identify PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_link_libraries(bench_identify PRIVATE PkgConfig::GSL)
 endif()
+
+# sweep_accuracy: the wide accuracy sweep of docs/model.md section 13 (minutes; not a test).
+add_executable(sweep_accuracy ${CMAKE_CURRENT_SOURCE_DIR}/sweep_accuracy.c)
+target_link_libraries(sweep_accuracy PRIVATE pf_model)
