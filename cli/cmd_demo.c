@@ -238,7 +238,7 @@ static void demo_parts(demo_run *d, const char *out, const char *data, const cha
 int cmd_demo(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
   cli_init(&c, "demo", outer);
-  const char *out = "out", *data = "datasets";
+  const char *out = NULL, *data = NULL; /* defaults out/ and datasets/ after the options */
   int quick = 0;
   static const struct option opts[] = {{"out", required_argument, 0, 'o'},
                                        {"data", required_argument, 0, 'd'},
@@ -251,8 +251,8 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   opterr = 0;
   while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
     switch (ch) {
-    case 'o': out = optarg; break;
-    case 'd': data = optarg; break;
+    case 'o': if (cli_once(&c, &out, opts, ch)) return CLI_USAGE; break;
+    case 'd': if (cli_once(&c, &data, opts, ch)) return CLI_USAGE; break;
     case 'Q': quick = 1; break;
     case 'q': c.quiet = 1; break;
     case 'h': help(); return CLI_OK;
@@ -260,6 +260,8 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
     }
   }
   if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
+  if (!out) out = "out";
+  if (!data) data = "datasets";
   demo_run d;
   memset(&d, 0, sizeof d);
   d.c = &c;

@@ -5,7 +5,7 @@
 # usage error (exit 2) that names it and says what is wrong: a missing value is not
 # "unknown option", an abbreviation that fits several options lists them; a single-valued
 # option given twice is refused (the first would be lost silently), and so is an output
-# file that is also the output directory. `demo` is one
+# file that is also the output directory (demo's --out and --data too). `demo` is one
 # transaction: a part that fails (here the identification, on a broken copy of its data)
 # stops the demo, exit 1 naming the part, and leaves DIR exactly as it was: the earlier
 # parts' reports (which ran fine) are not committed, the old index and reports stay, no
@@ -57,6 +57,11 @@ expect 2 "--fit given twice" -- "$PF" design --fit E --fit n_i --out e.csv
 expect 2 "--save given twice" -- "$PF" params --save a.ini --save b.ini
 expect 2 "--points given twice" -- "$PF" synthesize path --points a.csv --points b.csv
 expect 2 "--input given twice" -- "$PF" sensitivity --input in.csv --input in.csv
+# demo too (its --out and --data kept the second value silently); nothing is created
+expect 2 "pamfinger demo: error: --out given twice ('d1' and 'd2'); it takes one value" -- "$PF" demo --out d1 --out d2
+expect 2 "--data given twice ('$SRC/datasets' and 'nodata')" -- "$PF" demo --data "$SRC/datasets" --data nodata --out d1
+expect 2 "pamfinger demo: error: --out: empty value" -- "$PF" demo --out ""
+[ -e d1 ] || [ -e d2 ] || [ -e out ] && fail "demo with an option given twice created a directory"
 [ -e q.csv ] || [ -e q2.csv ] || [ -e L.ini ] || [ -e a.ini ] && fail "an option given twice wrote output"
 
 # --- an output file and an output directory of the same name: refused before the work
