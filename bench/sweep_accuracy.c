@@ -14,13 +14,16 @@
  * 10 kHz sampling, 0.2 to 30 s.
  *
  * Output: one row per case (case, category, a summary of the draw, err_N = max |F -
- * F_ref|, the default run's evaluations, flags: S sliding intervals, E a run failed) and a summary with the count
+ * F_ref|, the accuracy guard's decay rate and predicted error, the evaluations of all
+ * runs, flags: S sliding intervals, R the guard refined the run, W it warned, E a run
+ * failed) and a summary with the count
  * outside the promise (1e-4 N) per category. Usage:
  *   sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] [--tight]
- *                  [--misses] [--trace FILE]
+ *                  [--misses] [--no-guard] [--trace FILE]
  * --tight also reports the error at rtol = atol = 1e-8 (err8_N); --misses prints only
  * the rows outside the promise (and failures); --trace writes t, F, F_ref of the last
- * case run (use it with --first K --cases 1). Exit code 0 when it ran (whatever the
+ * case run (use it with --first K --cases 1); --no-guard: the guard predicts (and warns)
+ * but makes no refinement run: the unguarded default. Exit code 0 when it ran (whatever the
  * counts), 2 on a usage error.
  */
 #include "pf_model.h"
@@ -206,19 +209,22 @@ static void draw_case(pf_rng *r, int cat, draw *d) {
 static double T[NMAX], A[NMAX], V[NMAX], F0[NMAX], Fref[NMAX];
 
 typedef struct result {
-  int ok, ref_ok, slides, flags; /* flags: reserved for the accuracy guard */
-  double err, err8;
+  int ok, ref_ok, slides, flags; /* flags: pf_sim_stats.guard */
+  double err, err8, decay, pred, gerr;
   long evals, steps;
   char msg[PF_ERRMSG_LEN];
 } result;
 
 /* One run of d's model with the solver settings of q on the input in T, A (V when
  * replayed) into s. */
+static int guard_on = 1;
+
 static int run_one(const pf_params *q, const draw *d, size_t n, int exact, pf_sim *s, char *msg) {
   pf_error err;
   pf_model *m = pf_model_create(q, &err);
   int st = m ? pf_sim_set_input(s, n, T, A, d->replay ? V : NULL, &err) : err.status;
   pf_sim_set_exact_kinematics(s, exact);
+  pf__sim_set_guard(s, exact ? 0 : guard_on); /* the references are converged runs */
   if (st == PF_OK) st = pf_simulate(m, s, &err);
   if (st != PF_OK && msg) memcpy(msg, err.msg, sizeof err.msg);
   pf_model_destroy(m);
@@ -255,6 +261,11 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
   res->slides = (int)ss->slides;
   res->evals = ss->rhs_evals;
   res->steps = ss->steps;
+  res->flags = ss->guard;
+  res->decay = ss->guard_decay_per_s;
+  res->pred = ss->guard_predicted_N;
+  res->gerr = ss->guard_error_N;
+  res->evals += ss->guard_evals;
   memcpy(F0, pf_sim_trace(s)->F_N, n * sizeof(double));
   pf_params q = d->p;
   q.solver.method = PF_METHOD_DP54;
@@ -279,6 +290,8 @@ static void print_row(int k, const draw *d, const result *res) {
   char fl[8];
   int nf = 0;
   if (res->slides) fl[nf++] = 'S';
+  if (res->flags & PF_GUARD_REFINED) fl[nf++] = 'R';
+  if (res->flags & PF_GUARD_WARN) fl[nf++] = 'W';
   if (!res->ok || !res->ref_ok) fl[nf++] = 'E';
   if (!nf) fl[nf++] = '-';
   fl[nf] = 0;
@@ -290,6 +303,8 @@ static void print_row(int k, const draw *d, const result *res) {
          p->input.interp ? ",lin" : "", isnan(p->object.alpha_contact) ? ",auto" : "", kind_name[d->kind], d->fs,
          d->dur, res->ref_ok ? res->err : NAN);
   if (!isnan(res->err8)) printf(" err8_N=%.2e", res->err8);
+  printf(" decay=%.3g pred_N=%.2e", res->decay, res->pred);
+  if (res->flags & PF_GUARD_REFINED) printf(" est_N=%.2e", res->gerr);
   printf(" evals=%ld flags=%s%s%s\n", res->evals, fl, res->msg[0] ? " " : "", res->msg);
 }
 
@@ -300,6 +315,7 @@ int main(int argc, char **argv) {
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     if (!strcmp(a, "--tight")) tight = 1;
+    else if (!strcmp(a, "--no-guard")) guard_on = 0;
     else if (!strcmp(a, "--misses")) misses = 1;
     else if (v && !strcmp(a, "--seed")) { seed = strtoul(v, NULL, 10); i++; }
     else if (v && !strcmp(a, "--cases")) { ncases = atoi(v); i++; }
@@ -312,7 +328,7 @@ int main(int argc, char **argv) {
       i++;
     } else {
       fprintf(stderr, "usage: sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] "
-                      "[--tight] [--misses] [--trace FILE]\ncategories:");
+                      "[--tight] [--misses] [--no-guard] [--trace FILE]\ncategories:");
       for (int c = 0; c < NCAT; c++) fprintf(stderr, " %s", cat_name[c]);
       fprintf(stderr, "\n");
       return 2;
@@ -321,7 +337,7 @@ int main(int argc, char **argv) {
   pf_error err;
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   if (!s || !sr) { fprintf(stderr, "%s\n", err.msg); return 1; }
-  int run = 0, failed = 0, out = 0, slid = 0;
+  int run = 0, failed = 0, out = 0, slid = 0, refined = 0, warned = 0, out_warned = 0;
   int cat_out[NCAT] = {0}, cat_run[NCAT] = {0};
   double worst = 0;
   long evals = 0;
@@ -341,11 +357,15 @@ int main(int argc, char **argv) {
     cat_run[d.cat]++;
     evals += res.evals;
     slid += res.slides > 0;
-    if (bad) { out++; cat_out[d.cat]++; }
+    refined += (res.flags & PF_GUARD_REFINED) != 0;
+    warned += (res.flags & PF_GUARD_WARN) != 0;
+    if (bad) { out++; cat_out[d.cat]++; out_warned += (res.flags & PF_GUARD_WARN) != 0; }
     worst = fmax(worst, res.err);
   }
-  printf("# %d runs (%d failed), %d sliding; %d outside %.0e N, worst %.3e N; %ld evaluations\n", run, failed,
-         slid, out, F_TOL, worst, evals);
+  printf("# %d runs (%d failed), %d sliding; %d outside %.0e N (%d of them with a warning), worst %.3e N; "
+         "guard%s: %d refined, %d warned; %ld evaluations\n",
+         run, failed, slid, out, F_TOL, out_warned, worst, guard_on ? "" : " (off: prediction only)", refined,
+         warned, evals);
   printf("# outside per category:");
   for (int c = 0; c < NCAT; c++)
     if (cat_out[c]) printf(" %s %d/%d", cat_name[c], cat_out[c], cat_run[c]);

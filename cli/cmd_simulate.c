@@ -115,6 +115,23 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
              p.linkage.alpha_max * 180 / PF_PI);
   cli_debug(&c, "%zu samples, %ld steps (%ld rejected), %ld right-hand-side evaluations%s",
             tr->n, st->steps, st->rejected, st->rhs_evals, vref ? ", V_ref replayed" : "");
+  cli_debug(&c, "accuracy guard: slowest decay of the linearised loop %.3g 1/s, predicted |F - F_converged| "
+               "%.2e N at rtol = %g%s (docs/model.md section 9)",
+            st->guard_decay_per_s, st->guard_predicted_N, p.solver.rtol,
+            st->guard ? "" : ": within the target, no refinement");
+  if (st->guard & PF_GUARD_REFINED)
+    cli_debug(&c, "accuracy guard: refined to rtol = atol = %g (%ld more evaluations); the last refinement "
+                  "changed F by %.2e N, estimated |F - F_converged| of the result %.2e N",
+              st->guard_rtol, st->guard_evals, st->guard_change_N, st->guard_error_N);
+  if (st->guard & PF_GUARD_WARN)
+    cli_warn(&c, "%s: F may be off by more than %.0e N at these solver settings: %s (a slowly decaying "
+                 "mode of the closed loop: a lightly damped valve or loop, a strong integral gain or a "
+                 "limit cycle; docs/model.md section 9); check with --set solver.rtol=1e-8 --set "
+                 "solver.atol=1e-8 or tighter",
+             in, PF_GUARD_TARGET_ATOL * p.solver.atol,
+             (st->guard & PF_GUARD_BUDGET) ? "a refinement run did not finish (step budget solver.max_steps)"
+             : (st->guard & PF_GUARD_REFINED) ? "the refined runs still differ by more than that"
+                                               : "no refinement was possible at this tolerance");
   if (st->slides)
     cli_debug(&c, "the command slid along a valve limit %ld times, %.6g s in all (docs/model.md section 5)",
               st->slides, st->slide_s);

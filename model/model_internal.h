@@ -203,5 +203,8 @@ ssize_t pf__getline(char **buf, size_t *cap, FILE *f);
 double pf_flow(const pf_model *m, double P1, double Pmu);
 double pf_flow_phi(const pf_model *m, double x);
 void pf_sim_set_exact_kinematics(pf_sim *s, int exact);
+/* Tests and the accuracy sweep: refine = 0 keeps the accuracy guard's prediction in
+ * pf_sim_stats but makes no refinement run (the unguarded result); 1 (default) refines. */
+void pf__sim_set_guard(pf_sim *s, int refine);
 
 #endif

@@ -347,7 +347,36 @@ typedef struct pf_sim_stats {
   double slide_s;          /* their total duration, s */
   double first_outside_t;  /* first time a1 left [alpha_min, alpha_max], s; NaN if never */
   double outside_a1;       /* a1 there, rad */
+  /* The accuracy guard (docs/model.md section 9): after the run at the set tolerances,
+   * the linearised closed loop at a few samples predicts how much the solver's local
+   * errors add up in F; where that may exceed the contract (PF_GUARD_TARGET_ATOL times
+   * solver.atol newtons), the run is repeated at tolerances 100x and, if still needed,
+   * 10^4x tighter, and the most refined trace is returned. The other members describe the
+   * run returned. */
+  int guard;               /* PF_GUARD_* bits, 0 when the guard saw no risk */
+  double guard_decay_per_s; /* slowest decay rate of the linearised closed loop over the
+                              samples checked, 1/s (negative: a growing mode) */
+  double guard_predicted_N; /* the error it predicted for the run at the set tolerances, N */
+  double guard_rtol;       /* rtol (= the factor on atol) of the run returned */
+  double guard_change_N;   /* max |F| change made by the last refinement, N (0: none) */
+  double guard_error_N;    /* estimated error of the returned F, N (0: none refined) */
+  long guard_evals;        /* right-hand-side evaluations of the runs not returned */
 } pf_sim_stats;
+
+/* The guard's target: the contract's 1e-4 N at the default atol = 1e-6, i.e. this many
+ * times solver.atol newtons (every state's tolerance is atol times its change that moves
+ * F by 1 N). */
+#define PF_GUARD_TARGET_ATOL 100.0
+/* pf_sim_stats.guard bits. */
+#define PF_GUARD_RISK 1     /* the prediction exceeded the target: refinement runs made */
+#define PF_GUARD_REFINED 2  /* the trace returned is from a refined run */
+#define PF_GUARD_WARN 4     /* F may still be off by more than the target: see the cause bits;
+                               remedy: solver.rtol = solver.atol = 1e-8 or tighter */
+#define PF_GUARD_SLOW 8     /* cause: a slowly decaying or growing mode of the closed loop
+                               (lightly damped valve or loop, strong integral gain, an
+                               integrator winding up against a slack tendon, a limit cycle) */
+#define PF_GUARD_BUDGET 16  /* a refinement run stopped (step budget solver.max_steps or
+                               another failure): the result of the last run that completed */
 
 typedef struct pf_sim pf_sim;
 

@@ -135,6 +135,9 @@ struct pf_sim {
   void *cancel_user;
   pf__slide_fn slide_hook; /* tests: may be NULL (pf__sim_set_slide_hook) */
   void *slide_user;
+  double *guard_F;  /* the accuracy guard's (guard.c) copy of the previous run's F */
+  size_t guard_cap; /* its length */
+  int guard_off;    /* 1: no refinement runs (pf__sim_set_guard) */
 };
 
 /* Everything plant() used at one evaluation: values, branch choices and the partial
@@ -188,6 +191,10 @@ int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *la
 pf_status pf__freeze_jump(ctx *c, double t, const double *y, double *S);
 /* The limit V_lim of side c->slide, V. */
 double pf__slide_vref(const ctx *c);
+
+/* One simulation at m's tolerances, without the accuracy guard (simulate.c; pf_simulate
+ * in guard.c is this plus the guard). */
+pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err);
 
 /* pf__plant, pf__rhs, pf__plant_sample: the right-hand side and the outputs at a sample,
  * inline in plant_rhs.h (included by simulate.c). */

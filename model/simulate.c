@@ -518,7 +518,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->buf);
+  free(s->geo); free(s->samp); free(s->buf); free(s->guard_F);
   free(s);
 }
 
@@ -1140,7 +1140,8 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
   return PF_OK;
 }
 
-pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
+/* One run at m's tolerances (pf_simulate, model/guard.c, adds the accuracy guard). */
+pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   if (!m || !s) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: NULL argument");
   if (s->n < 2) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: no input set");
   const pf_params *p = &m->p;

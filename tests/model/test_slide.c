@@ -87,6 +87,7 @@ static int run(const pf_params *p, pf_sim *s, size_t n, const double *t, const d
   int st = m ? pf_sim_set_input(s, n, t, a1, vref, &err) : err.status;
   pf_sim_set_exact_kinematics(s, exact);
   pf__sim_set_slide_hook(s, w ? on_slide : NULL, w);
+  pf__sim_set_guard(s, w == NULL); /* the hook watches one run: no refinement runs (guard.c) */
   if (st == PF_OK) st = pf_simulate(m, s, &err);
   if (st != PF_OK) fprintf(stderr, "simulation failed: %s\n", err.msg);
   pf_model_destroy(m);

@@ -1,0 +1,378 @@
+/*
+ * guard.c: the accuracy guard of pf_simulate (docs/model.md section 9): the default
+ * solver settings must give F within 1e-4 N of the converged solution on any valid input.
+ *
+ * The step control keeps each step's local error below the tolerance, but the global
+ * error is the sum of the local errors, each carried forward by the closed loop: a mode
+ * that decays at rate sigma keeps an error for about 1/sigma, so a run of mean step h
+ * collects about min(T, 1/sigma) / h local errors in F (T: the run's length). The loops
+ * of the reference data decay at 40 1/s and more (a few steps of memory); a lightly
+ * damped valve (zeta of 0.02-0.3), a proportional gain near the loop's stability limit,
+ * a strong integral gain, an integrator winding up against a slack tendon (a mode that
+ * does not decay at all while F cannot see it) or a limit cycle keep the errors for
+ * hundreds to thousands of steps, and at the default tolerance F was off by 1e-4 to
+ * 4e-2 N with no sign of it.
+ *
+ * So after the run, the guard linearises the closed loop (the analytic Jacobian of
+ * plant.c) at PF_GUARD_POINTS samples of the trace, takes the slowest decay rate of the
+ * modes that reach F, and predicts the error as solver.atol newtons per step times the
+ * number of steps it is kept. Where that exceeds the target (the contract: 1e-4 N at the
+ * default atol, PF_GUARD_TARGET_ATOL atol in general) the run is repeated at rtol and atol
+ * 100 times tighter; the global error of the pair is proportional to the tolerance (the
+ * sweep's runs at 1e-6 and 1e-8 differ by a factor of 100 +/- 30), so the change of F
+ * between the two runs estimates the default's error, and 1/99 of it the refined run's.
+ * If that is still above the target, a second refinement (another factor of 100)
+ * follows; if that does not suffice either, or a refinement cannot finish (step budget),
+ * the result carries PF_GUARD_WARN and the CLI prints the cause and the remedy. The most
+ * refined trace (and its sensitivities) is returned; pf_sim_stats says what was done.
+ *
+ * Cost where no risk is seen: the linearisations (no extra simulation); the result is
+ * bit-identical to the unguarded run. Deterministic: the decision reads only the model,
+ * the input and the run's own trace, never a clock or a thread count.
+ *
+ * The trace holds p1, p_mu, e and V_ref but not q1, z_I, z_D; the Jacobian does not
+ * depend on q1 (the valve is linear), and z_I, z_D only through the branch of the
+ * controller's output, so they are set to reproduce the trace's V_ref (inside the valve
+ * range) or a command 1 V beyond the limit the trace sits at.
+ */
+#include "plant_rhs.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Samples of the trace at which the closed loop is linearised (evenly spread). */
+#define PF_GUARD_POINTS 8
+/* Refinement starts where the prediction exceeds this fraction of the target: the
+ * prediction is an order-of-magnitude estimate (on the wide sweep the actual error of
+ * runs it flags is 0.003-4 times the prediction), and a linear-interpolant P loop at
+ * 0.99 of the target missed it by 1.5x. */
+#define PF_GUARD_MARGIN 0.5
+/* Refinement: each refined run divides rtol and atol by this factor, at most this many
+ * times, and never below PF_GUARD_TOL_MIN (steps of ~45 ulp of t underflow there). */
+#define PF_GUARD_FACTOR 100.0
+#define PF_GUARD_LEVELS 2
+#define PF_GUARD_TOL_MIN 1e-12
+/* A 1 V margin beyond a valve limit puts the reconstructed command on the saturated
+ * branch the trace shows (only the branch matters to the Jacobian). */
+#define PF_GUARD_MARGIN_V 1.0
+
+#define A_(i, j) a[(i) * n + (j)]
+
+/* Balancing of a general matrix (n x n, row-major): a similarity by powers of 2 that
+ * makes row and column norms comparable, so that the eigenvalues of modes of very
+ * different speeds (valve 1e2-1e5 1/s, integrator 1e-1 1/s) keep their digits. */
+static void balance(double *a, int n) {
+  int done = 0;
+  for (int sweep = 0; !done && sweep < 50; sweep++) {
+    done = 1;
+    for (int i = 0; i < n; i++) {
+      double r = 0.0, c = 0.0;
+      for (int j = 0; j < n; j++)
+        if (j != i) { c += fabs(A_(j, i)); r += fabs(A_(i, j)); }
+      if (c == 0.0 || r == 0.0) continue;
+      double g = r / 2.0, f = 1.0;
+      const double s = c + r;
+      while (c < g) { f *= 2.0; c *= 4.0; }
+      g = r * 2.0;
+      while (c > g) { f /= 2.0; c /= 4.0; }
+      if ((c + r) / f < 0.95 * s) {
+        done = 0;
+        for (int j = 0; j < n; j++) A_(i, j) /= f;
+        for (int j = 0; j < n; j++) A_(j, i) *= f;
+      }
+    }
+  }
+}
+
+/* Reduction to upper Hessenberg form by stabilised elementary similarities. */
+static void hessenberg(double *a, int n) {
+  for (int m = 1; m < n - 1; m++) {
+    double x = 0.0;
+    int i = m;
+    for (int j = m; j < n; j++)
+      if (fabs(A_(j, m - 1)) > fabs(x)) { x = A_(j, m - 1); i = j; }
+    if (i != m) {
+      for (int j = m - 1; j < n; j++) { const double t = A_(i, j); A_(i, j) = A_(m, j); A_(m, j) = t; }
+      for (int j = 0; j < n; j++) { const double t = A_(j, i); A_(j, i) = A_(j, m); A_(j, m) = t; }
+    }
+    if (x == 0.0) continue;
+    for (i = m + 1; i < n; i++) {
+      double y = A_(i, m - 1);
+      if (y == 0.0) continue;
+      y /= x;
+      A_(i, m - 1) = 0.0;
+      for (int j = m; j < n; j++) A_(i, j) -= y * A_(m, j);
+      for (int j = 0; j < n; j++) A_(j, m) += y * A_(j, i);
+    }
+  }
+}
+
+static double sign_of(double a, double b) { return b >= 0.0 ? fabs(a) : -fabs(a); }
+
+/* Eigenvalues (wr + i wi) of an upper Hessenberg matrix by the Francis double-shift QR
+ * iteration (a is destroyed). 0, or -1 if an eigenvalue did not converge in 30 sweeps. */
+static int hqr(double *a, int n, double *wr, double *wi) {
+  double anorm = 0.0, t = 0.0, p = 0.0, q = 0.0, r = 0.0, s, w, x, y, z;
+  for (int i = 0; i < n; i++)
+    for (int j = i > 0 ? i - 1 : 0; j < n; j++) anorm += fabs(A_(i, j));
+  int nn = n - 1;
+  while (nn >= 0) {
+    int its = 0, l;
+    do {
+      for (l = nn; l >= 1; l--) {
+        s = fabs(A_(l - 1, l - 1)) + fabs(A_(l, l));
+        if (s == 0.0) s = anorm;
+        if (fabs(A_(l, l - 1)) + s == s) { A_(l, l - 1) = 0.0; break; }
+      }
+      x = A_(nn, nn);
+      if (l == nn) { wr[nn] = x + t; wi[nn--] = 0.0; continue; }
+      y = A_(nn - 1, nn - 1);
+      w = A_(nn, nn - 1) * A_(nn - 1, nn);
+      if (l == nn - 1) {
+        p = 0.5 * (y - x);
+        q = p * p + w;
+        z = sqrt(fabs(q));
+        x += t;
+        if (q >= 0.0) {
+          z = p + sign_of(z, p);
+          wr[nn - 1] = wr[nn] = x + z;
+          if (z != 0.0) wr[nn] = x - w / z;
+          wi[nn - 1] = wi[nn] = 0.0;
+        } else {
+          wr[nn - 1] = wr[nn] = x + p;
+          wi[nn - 1] = -(wi[nn] = z);
+        }
+        nn -= 2;
+        continue;
+      }
+      if (its == 30) return -1;
+      if (its == 10 || its == 20) { /* exceptional shift */
+        t += x;
+        for (int i = 0; i <= nn; i++) A_(i, i) -= x;
+        s = fabs(A_(nn, nn - 1)) + fabs(A_(nn - 1, nn - 2));
+        y = x = 0.75 * s;
+        w = -0.4375 * s * s;
+      }
+      ++its;
+      int m;
+      for (m = nn - 2; m >= l; m--) {
+        z = A_(m, m);
+        r = x - z;
+        s = y - z;
+        p = (r * s - w) / A_(m + 1, m) + A_(m, m + 1);
+        q = A_(m + 1, m + 1) - z - r - s;
+        r = A_(m + 2, m + 1);
+        s = fabs(p) + fabs(q) + fabs(r);
+        p /= s; q /= s; r /= s;
+        if (m == l) break;
+        const double u = fabs(A_(m, m - 1)) * (fabs(q) + fabs(r));
+        const double v = fabs(p) * (fabs(A_(m - 1, m - 1)) + fabs(z) + fabs(A_(m + 1, m + 1)));
+        if (u + v == v) break;
+      }
+      for (int i = m + 2; i <= nn; i++) {
+        A_(i, i - 2) = 0.0;
+        if (i != m + 2) A_(i, i - 3) = 0.0;
+      }
+      for (int k = m; k <= nn - 1; k++) {
+        if (k != m) {
+          p = A_(k, k - 1);
+          q = A_(k + 1, k - 1);
+          r = k != nn - 1 ? A_(k + 2, k - 1) : 0.0;
+          if ((x = fabs(p) + fabs(q) + fabs(r)) != 0.0) { p /= x; q /= x; r /= x; }
+        }
+        if ((s = sign_of(sqrt(p * p + q * q + r * r), p)) == 0.0) continue;
+        if (k == m) {
+          if (l != m) A_(k, k - 1) = -A_(k, k - 1);
+        } else
+          A_(k, k - 1) = -s * x;
+        p += s; x = p / s; y = q / s; z = r / s; q /= p; r /= p;
+        for (int j = k; j <= nn; j++) {
+          p = A_(k, j) + q * A_(k + 1, j);
+          if (k != nn - 1) { p += r * A_(k + 2, j); A_(k + 2, j) -= p * z; }
+          A_(k + 1, j) -= p * y;
+          A_(k, j) -= p * x;
+        }
+        const int mmin = nn < k + 3 ? nn : k + 3;
+        for (int i = l; i <= mmin; i++) {
+          p = x * A_(i, k) + y * A_(i, k + 1);
+          if (k != nn - 1) { p += z * A_(i, k + 2); A_(i, k + 2) -= p * r; }
+          A_(i, k + 1) -= p * q;
+          A_(i, k) -= p;
+        }
+      }
+    } while (l < nn - 1);
+  }
+  return 0;
+}
+#undef A_
+
+/* The slowest decay rate (min over the eigenvalues of -Re lambda, 1/s) of the Jacobian J
+ * (NY x NY, row-major) restricted to the states that act on another state: a state whose
+ * column is zero off the diagonal (z_I without an integral term or while frozen, z_D
+ * without a derivative term) never reaches F. NAN if the iteration failed. */
+static double slowest_decay(const double *J) {
+  int keep[NY], n = 0;
+  for (int j = 0; j < NY; j++) {
+    int acts = 0;
+    for (int i = 0; i < NY; i++) acts |= i != j && J[i * NY + j] != 0.0;
+    if (acts) keep[n++] = j;
+  }
+  if (n == 0) return INFINITY;
+  double a[NY * NY], wr[NY], wi[NY];
+  for (int i = 0; i < n; i++)
+    for (int j = 0; j < n; j++) a[i * n + j] = J[keep[i] * NY + keep[j]];
+  balance(a, n);
+  hessenberg(a, n);
+  if (hqr(a, n, wr, wi) != 0) return NAN;
+  double sig = INFINITY;
+  for (int i = 0; i < n; i++) sig = fmin(sig, -wr[i]);
+  return sig;
+}
+
+/* The state at trace sample k as far as the Jacobian needs it (see the file comment). */
+static void state_at(const pf_model *m, const pf_sim *s, size_t k, double *y) {
+  const pf_params *p = &m->p;
+  const pf_trace *tr = &s->tr;
+  const double e = tr->e_N[k], v = tr->vref_V[k], Kp = p->controller.Kp;
+  const double lo = p->valve.V_min, hi = p->valve.V_max;
+  /* the command to reproduce: V_ref inside the range, else 1 V beyond the limit it is at */
+  const double u = v <= lo ? lo - PF_GUARD_MARGIN_V : v >= hi ? hi + PF_GUARD_MARGIN_V : v;
+  /* the loop settled at this muscle pressure: no pressure drop across the valve (the
+   * flow's laminar branch), where the errors of a step are carried; a transient's frozen
+   * linearisation (choked or subsonic flow far from equilibrium) says little about how
+   * the trajectory's errors decay */
+  y[0] = fmin(fmax(tr->pmu_Pa[k], 0.0), m->p1_max);
+  y[1] = 0.0;
+  y[2] = tr->pmu_Pa[k] + p->environment.p_atm;
+  y[3] = 0.0;
+  y[4] = e; /* de_f/dt = 0 */
+  if (p->controller.Ki > 0.0)
+    y[3] = (u - Kp * e) / p->controller.Ki;
+  else if (p->controller.Kd > 0.0)
+    y[4] = e - p->controller.Tf * (u - Kp * e) / p->controller.Kd;
+}
+
+/* The slowest decay rate over PF_GUARD_POINTS samples of the trace s just computed with
+ * m, 1/s (INFINITY: nothing reaches F; NAN: not available). */
+static double trace_decay(const pf_model *m, pf_sim *s) {
+  ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0, 0};
+  double sig = INFINITY;
+  for (int j = 0; j < PF_GUARD_POINTS; j++) {
+    const size_t k = (size_t)((j + 0.5) * (double)s->n / PF_GUARD_POINTS);
+    double y[NY], f[NY], J[NY * NY];
+    state_at(m, s, k, y);
+    s->seg = k < s->n - 1 ? k : s->n - 2;
+    lin L;
+    if (pf__plant(&c, s->t[k], y, f, NULL, NULL, &L) != PF_OK) continue;
+    pf__linearize(m, &L);
+    if (L.cF == 0.0) continue; /* F does not see the state here (slack tendon) */
+    for (int q = 0; q < NY; q++) {
+      double dir[NY] = {0}, col[NY];
+      dir[q] = 1.0;
+      pf__tangent(&c, &L, SP_NONE, NULL, dir, col, NULL);
+      for (int i = 0; i < NY; i++) J[i * NY + q] = col[i];
+    }
+    const double d = slowest_decay(J);
+    if (isnan(d)) return NAN;
+    sig = fmin(sig, d);
+  }
+  return sig;
+}
+
+/* The error the guard predicts for the run in s (N): atol newtons per step, kept for
+ * min(T, 1/sigma) of the run's mean step. */
+static double predicted_error(const pf_model *m, const pf_sim *s, double sig) {
+  const double T = s->t[s->n - 1] - s->t[0];
+  const double h = T / (double)(s->st.steps > 0 ? s->st.steps : 1);
+  const double keep = isnan(sig) ? T : sig > 1.0 / T ? 1.0 / sig : T;
+  return m->p.solver.atol * keep / h;
+}
+
+static double max_change(const double *a, const double *b, size_t n) {
+  double w = 0.0;
+  for (size_t i = 0; i < n; i++) {
+    const double d = fabs(a[i] - b[i]);
+    if (d > w || d != d) w = d; /* NaN counts as a change */
+  }
+  return w;
+}
+
+/* A copy of m with rtol and atol divided by f. */
+static void tightened(const pf_model *m, double f, pf_model *mt) {
+  *mt = *m;
+  mt->p.solver.rtol /= f;
+  mt->p.solver.atol /= f;
+}
+
+/* The refinement runs (the first run's trace is in s). */
+static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
+  const size_t n = s->n;
+  const double target = PF_GUARD_TARGET_ATOL * m->p.solver.atol;
+  if (s->guard_cap < n) {
+    double *b = realloc(s->guard_F, n * sizeof *b);
+    if (!b) return pf_seterr(err, PF_ERR_NOMEM, "accuracy guard: out of memory for %zu samples", n);
+    s->guard_F = b;
+    s->guard_cap = n;
+  }
+  memcpy(s->guard_F, s->tr.F_N, n * sizeof(double));
+  double f = 1.0;
+  long evals = 0;
+  for (int level = 1; level <= PF_GUARD_LEVELS; level++) {
+    pf_model mt;
+    if (m->p.solver.rtol / (f * PF_GUARD_FACTOR) < PF_GUARD_TOL_MIN) {
+      g->guard |= PF_GUARD_WARN;
+      break;
+    }
+    const long ev_prev = s->st.rhs_evals;
+    tightened(m, f * PF_GUARD_FACTOR, &mt);
+    pf_error e2;
+    const pf_status st = pf__sim_run(&mt, s, &e2);
+    if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
+      if (err) *err = e2;
+      return st;
+    }
+    if (st != PF_OK) { /* restore the last run that completed (the same numbers again) */
+      tightened(m, f, &mt);
+      g->guard |= PF_GUARD_WARN | PF_GUARD_BUDGET;
+      evals += ev_prev;
+      const pf_status st2 = pf__sim_run(&mt, s, err);
+      if (st2 != PF_OK) return st2;
+      break;
+    }
+    evals += ev_prev;
+    f *= PF_GUARD_FACTOR;
+    g->guard |= PF_GUARD_REFINED;
+    g->guard_rtol = mt.p.solver.rtol;
+    g->guard_change_N = max_change(s->guard_F, s->tr.F_N, n);
+    g->guard_error_N = g->guard_change_N / (PF_GUARD_FACTOR - 1.0);
+    if (g->guard_error_N <= target) break;
+    if (level == PF_GUARD_LEVELS) g->guard |= PF_GUARD_WARN;
+    memcpy(s->guard_F, s->tr.F_N, n * sizeof(double));
+  }
+  g->guard_evals = evals;
+  return PF_OK;
+}
+
+pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
+  pf_status st = pf__sim_run(m, s, err);
+  if (st != PF_OK) return st;
+  pf_sim_stats g = s->st;
+  g.guard_decay_per_s = trace_decay(m, s);
+  g.guard_predicted_N = predicted_error(m, s, g.guard_decay_per_s);
+  g.guard_rtol = m->p.solver.rtol;
+  if (g.guard_predicted_N > PF_GUARD_MARGIN * PF_GUARD_TARGET_ATOL * m->p.solver.atol) {
+    g.guard = PF_GUARD_RISK | PF_GUARD_SLOW;
+    if (s->guard_off) g.guard |= PF_GUARD_WARN;
+    else if ((st = refine(m, s, &g, err)) != PF_OK) return st;
+  }
+  const pf_sim_stats run = s->st; /* the run returned */
+  s->st = g;
+  s->st.rhs_evals = run.rhs_evals; s->st.steps = run.steps; s->st.rejected = run.rejected;
+  s->st.kinks = run.kinks; s->st.slides = run.slides; s->st.slide_s = run.slide_s;
+  return PF_OK;
+}
+
+void pf__sim_set_guard(pf_sim *s, int refine) {
+  if (s) s->guard_off = !refine;
+}
