@@ -17,3 +17,10 @@ if(TARGET bench_identify)
   target_compile_definitions(bench_identify PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_link_libraries(bench_identify PRIVATE PkgConfig::GSL)
 endif()
+
+# coverage_identify: the identification's stress harness (docs/identify.md, stress study);
+# it shares the rig-like recording generator of the identify tests. Not a CTest test.
+if(TARGET pf_identify)
+  add_executable(coverage_identify coverage_identify.c)
+  target_link_libraries(coverage_identify PRIVATE pf_identify pf_model PkgConfig::GSL m)
+endif()

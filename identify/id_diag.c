@@ -74,8 +74,15 @@ static void misfit(const id_prob *P, const double *r, pf_id_result *res) {
   const pf_id_options *o = P->o;
   const double nu = (double)res->dof, E = res->s2_expected;
   /* not gsl_cdf_chisq_Pinv/Qinv: wrong or the error handler from ~5e4 dof (id_numeric.c) */
-  res->s2_lo = E * id_chisq_quantile(o->misfit_alpha / 2, nu, 0) / nu;
-  res->s2_hi = E * id_chisq_quantile(o->misfit_alpha / 2, nu, 1) / nu;
+  /* The chi-square band holds for the sensor noise; the angle error's part of s^2 is one
+   * realisation of few encoder offsets (one per stretch of constant angle): its spread
+   * over the draws widens the band (half-widths added in quadrature, normal quantile). */
+  const double z = gsl_cdf_ugaussian_Qinv(o->misfit_alpha / 2);
+  const double lo = E * id_chisq_quantile(o->misfit_alpha / 2, nu, 0) / nu;
+  const double hi = E * id_chisq_quantile(o->misfit_alpha / 2, nu, 1) / nu;
+  const double xa = z * z * (res->s2_angle_var > 0 ? res->s2_angle_var : 0);
+  res->s2_lo = E - sqrt((E - lo) * (E - lo) + xa);
+  res->s2_hi = E + sqrt((hi - E) * (hi - E) + xa);
   res->misfit = 0;
   if (!(res->s2 >= res->s2_lo && res->s2 <= res->s2_hi)) res->misfit |= PF_ID_MISFIT_S2;
   for (int k = 0; k < P->nruns; k++) {
@@ -83,7 +90,12 @@ static void misfit(const id_prob *P, const double *r, pf_id_result *res) {
     const double *x = r + P->off[k];
     serial(x, (long)d->n, &res->mf[k]);
     edges(d, x, o->misfit_alpha, &res->mf[k]);
-    if (fabs(res->mf[k].lag1) > o->autocorr_limit) res->misfit |= PF_ID_MISFIT_AUTOCORR;
+    /* beyond the correlation the encoder's held offsets give a right model: by more than
+     * autocorr_limit, or than that correlation's spread over the draws and the sampling
+     * error of a lag-1 estimate (1/sqrt(T)) allow at misfit_alpha, if wider */
+    res->mf[k].lag1_limit = id_lag1_limit(o, res->mf[k].lag1_sd, (long)d->n);
+    if (fabs(res->mf[k].lag1 - res->mf[k].lag1_expected) > res->mf[k].lag1_limit)
+      res->misfit |= PF_ID_MISFIT_AUTOCORR;
     if (res->mf[k].edge_ratio > res->mf[k].edge_limit) res->misfit |= PF_ID_MISFIT_EDGES;
   }
 }
@@ -202,7 +214,7 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
     }
   if (res->misfit) warn = 1, why(res, "the model does not fit the data well (misfit warnings)");
   if (res->misfit & PF_ID_MISFIT_AUTOCORR) /* a model error or coloured sensor noise */
-    why(res, "serially correlated residuals: the intervals may be too narrow (about 85-90 %% "
+    why(res, "serially correlated residuals: the intervals may be too narrow (about 90 %% "
              "coverage with force noise correlated over 5-50 ms)");
   for (int j = 0; j < res->n; j++) {
     if (res->flags[j] & PF_ID_FLAG_RSE)

@@ -99,6 +99,13 @@ pf_status id_angle_errors(const pf_id_run *runs, int nruns, const pf_id_options 
 pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const double *J,
                   const double *r, pf_id_result *res, pf_error *err);
 
+/* Lag-1 autocorrelation of x[0..T-1] (mean removed; 0 if x is constant), and the
+ * |lag-1 - expected| that the serial-correlation test warns above: autocorr_limit, or
+ * z sqrt(sd^2 + 1/T) if wider (z the normal quantile of misfit_alpha / 2, sd the spread
+ * of the angle error's lag-1 over the draws). */
+double id_lag1(const double *x, long T);
+double id_lag1_limit(const pf_id_options *o, double sd, long T);
+
 /* Interval probes (id_nonlin.c): res->nonlin[j], the profiled cost rise at the lower end
  * of parameter j's interval over the quadratic model's (needs res->cov_ok; NaN otherwise
  * or with options.nonlin_limit = 0). PF_OK or PF_ERR_NOMEM. */

@@ -122,13 +122,13 @@ static void verdict_section(pf_report *r, const pf_id_report_input *in, const pf
   text_lines(r, buf);
   id_angle_text(res, in->runs, in->nruns, buf, sizeof buf);
   text_lines(r, buf);
-  static const char *const hdr[7] = {"run", "lag-1 autocorr.", "Durbin-Watson", "Ljung-Box p",
+  static const char *const hdr[7] = {"run", "lag-1 autocorr. (angle part)", "Durbin-Watson", "Ljung-Box p",
                                      "edge RMS ratio", "edge limit", "s^2 band"};
   pf_table *t = pf_table_create(7, hdr);
   for (int k = 0; t && k < in->nruns && k < res->nruns; k++) {
     const pf_id_misfit *mf = &res->mf[k];
     char c[6][64];
-    fmt(c[0], 64, mf->lag1, "%.3f");
+    snprintf(c[0], 64, "%.3f (%.3f)", mf->lag1, mf->lag1_expected);
     fmt(c[1], 64, mf->dw, "%.3f");
     fmt(c[2], 64, mf->lb_p, "%.3g");
     fmt(c[3], 64, mf->edge_ratio, "%.3f");
@@ -140,10 +140,13 @@ static void verdict_section(pf_report *r, const pf_id_report_input *in, const pf
   if (t) pf_report_table(r, t);
   pf_table_destroy(t);
   pf_report_para(r, "Misfit tests: s^2 against its chi-square band (%ld dof, false-alarm rate "
-                    "1e-3) around the value a right model gives (%.4g: sensor noise plus the angle "
-                    "error); |lag-1 autocorrelation| of the force residuals above %.2f; RMS of the "
-                    "residual within 100 ms after the input's steps against the rest above the F "
-                    "quantile (at least 1.25).", res->dof, res->s2_expected, res->autocorr_limit);
+                    "1e-3; widened by the spread of the angle error's part over its simulated "
+                    "realisations) around the value a right model gives (%.4g: sensor noise plus "
+                    "the part of the angle error the fit does not absorb); the lag-1 "
+                    "autocorrelation of the force residuals more than %.2f (plus the spread over "
+                    "the draws) away from what the encoder's held offsets give (in brackets); RMS of "
+                    "the residual within 100 ms after the input's steps against the rest above the "
+                    "F quantile (at least 1.25).", res->dof, res->s2_expected, res->autocorr_limit);
 }
 
 static void estimates_table(pf_report *r, const pf_id_result *res) {
@@ -293,8 +296,10 @@ pf_status pf_id_write_report(const char *dir, const pf_id_report_input *in, cons
   estimates_table(r, res);
   if (res->cov_method == PF_ID_COV_ROBUST)
     pf_report_para(r, "Standard errors (robust): the sandwich A^-1 B A^-1 with A = J^T J of the "
-                      "weighted residuals and B the Newey-West long-run variance of the per-sample "
-                      "scores (Bartlett, lag %d samples: serially correlated residuals), plus the "
+                      "weighted residuals and B the long-run variance of the scores J^T r for "
+                      "residuals that are stationary in each channel (their autocovariances from "
+                      "all samples, Bartlett, lag up to %d samples: serially correlated "
+                      "residuals), plus the "
                       "measured angle's error propagated through the model (%d simulated "
                       "encoder-error realisations; column 'angle %%' is its share of the variance). "
                       "Column 'se/classic' compares with s^2 (J^T J)^-1, s^2 = %.4g. Intervals: "

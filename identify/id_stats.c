@@ -160,51 +160,91 @@ static void gram(const double *J, long m, int n, double *A) {
     for (int b = 0; b < a; b++) A[a * n + b] = A[b * n + a];
 }
 
-/* ---------------------------------------------------------------- Newey-West */
+/* ---------------------------------------------------------------- long-run variance (HAC) */
 
-/* Per-sample scores g_i = sum over the channels of sample i of J_row r_row (run k). */
-static void scores(const id_prob *P, int k, const double *J, const double *r, double *g) {
-  const int n = P->n;
-  const long T = (long)P->runs[k].data->n;
-  const int nch = 1 + P->use_pmu[k] + P->use_p1[k];
-  for (long i = 0; i < T; i++)
-    for (int a = 0; a < n; a++) {
-      double s = 0;
-      for (int c = 0; c < nch; c++) {
-        const long row = P->off[k] + c * T + i;
-        s += J[row * n + a] * r[row];
-      }
-      g[i * n + a] = s;
-    }
+double id_lag1(const double *x, long T) {
+  double mean = 0, c0 = 0, c1 = 0;
+  for (long i = 0; i < T; i++) mean += x[i];
+  mean /= (double)T;
+  for (long i = 0; i < T; i++) {
+    c0 += (x[i] - mean) * (x[i] - mean);
+    if (i > 0) c1 += (x[i] - mean) * (x[i - 1] - mean);
+  }
+  return c0 > 0 ? c1 / c0 : 0;
 }
 
-static int nw_lag(const pf_id_options *o, long T) {
+double id_lag1_limit(const pf_id_options *o, double sd, long T) {
+  const double z = gsl_cdf_ugaussian_Qinv(o->misfit_alpha / 2);
+  return fmax(o->autocorr_limit, z * sqrt(sd * sd + 1.0 / (double)T));
+}
+
+/* The Bartlett lag of one channel's residuals rc[0..T-1]: options.hac_lag if set, else
+ * 4 (T/100)^(2/9) (Newey-West's rule); if `lengthen` (the run's force residuals are
+ * serially correlated beyond what the angle error explains: the serial-correlation
+ * misfit test fires) lengthened to 3 x the first lag at which the residuals'
+ * autocorrelation falls inside its white-noise band 2/sqrt(T) when that is longer
+ * (coloured noise: AR(1) force noise of correlation time tau crosses the band near 2-3
+ * tau, and the Bartlett weights need a lag several times the correlation time to keep
+ * most of it), at most T/4. Not without the test: the encoder's held offsets correlate
+ * the residuals of a right model too, and B_angle already counts them. */
+static long hac_lag_of(const pf_id_options *o, const double *rc, long T, int lengthen) {
   if (o->hac_lag > 0) return o->hac_lag;
-  return (int)floor(4.0 * pow((double)T / 100.0, 2.0 / 9.0));
+  const long nw = (long)floor(4.0 * pow((double)T / 100.0, 2.0 / 9.0)), cap = T / 4;
+  if (!lengthen) return nw < T ? nw : T - 1;
+  double g0 = 0;
+  for (long i = 0; i < T; i++) g0 += rc[i] * rc[i];
+  const double band = 2.0 / sqrt((double)T);
+  long l0 = 1;
+  for (; g0 > 0 && l0 <= cap / 3; l0++) {
+    double g = 0;
+    for (long i = 0; i + l0 < T; i++) g += rc[i] * rc[i + l0];
+    if (fabs(g / g0) < band) break;
+  }
+  const long L = 3 * l0 > nw ? 3 * l0 : nw;
+  return L < cap ? L : (cap > 0 ? cap : 0);
 }
 
-/* B += Newey-West (Bartlett) long-run variance of the scores of every run. */
-static int newey_west(const id_prob *P, const double *J, const double *r, double *B, int *lag_out) {
+/* B += the long-run covariance of the scores J^T r for residuals that are a stationary
+ * process in each channel of each run (Bartlett kernel, lag hac_lag_of): the channel's
+ * residual autocovariances gamma(l) = (1/T) sum_i r_i r_{i+l}, estimated from all its
+ * samples, times the lagged products of its Jacobian rows, sum_i J_i J_{i+l}^T
+ * (+ transpose). With white residuals this is s^2 J^T J up to the noise of the gamma's.
+ * Why not the Newey-West form sum_i g_i g_{i+l}^T of the per-sample scores g_i = J_i r_i:
+ * that weights each squared residual by J_i^2, so where the information on a parameter
+ * comes from a few samples (a fast valve's transients after each step) it averages only
+ * those few residuals, and the variance it gives scatters by +-30-40 % from one recording
+ * to the next and is 10 % low on average (omega_n = 250 rad/s, docs/identify.md); gamma
+ * averages all T. Channels are independent sensors: no cross-channel terms. *lag_out:
+ * the longest lag used; res->mf: the lag-1 test's expectation and limit per run. */
+static void stationary_hac(const id_prob *P, const double *J, const double *r, const pf_id_result *res,
+                           double *B, int *lag_out) {
   const int n = P->n;
+  *lag_out = 0;
   for (int k = 0; k < P->nruns; k++) {
     const long T = (long)P->runs[k].data->n;
-    double *g = malloc((size_t)T * (size_t)n * sizeof *g);
-    if (!g) return PF_ERR_NOMEM;
-    scores(P, k, J, r, g);
-    const int L = nw_lag(P->o, T);
-    if (k == 0 || L > *lag_out) *lag_out = L;
-    for (int l = 0; l <= L && l < T; l++) {
-      const double wl = l == 0 ? 1.0 : 1.0 - (double)l / (L + 1);
-      for (long i = 0; i + l < T; i++) {
-        const double *gi = g + i * n, *gl = g + (i + l) * n;
+    const int nch = 1 + P->use_pmu[k] + P->use_p1[k];
+    const pf_id_misfit *mf = &res->mf[k];
+    const int coloured = fabs(id_lag1(r + P->off[k], T) - mf->lag1_expected) >
+                         id_lag1_limit(P->o, mf->lag1_sd, T);
+    for (int c = 0; c < nch; c++) {
+      const double *rc = r + P->off[k] + c * T, *Jc = J + (P->off[k] + c * T) * n;
+      const long L = hac_lag_of(P->o, rc, T, coloured);
+      if (L > *lag_out) *lag_out = (int)L;
+      for (long l = 0; l <= L && l < T; l++) {
+        double g = 0, S[PF_ID_MAXP * PF_ID_MAXP] = {0};
+        for (long i = 0; i + l < T; i++) g += rc[i] * rc[i + l];
+        /* Bartlett weight, 1/2 at lag 0 (which appears once: S + S^T below) */
+        const double wl = (l == 0 ? 0.5 : 1.0 - (double)l / (double)(L + 1)) * g / (double)T;
+        for (long i = 0; i + l < T; i++) {
+          const double *ji = Jc + i * n, *jl = Jc + (i + l) * n;
+          for (int a = 0; a < n; a++)
+            for (int b = 0; b < n; b++) S[a * n + b] += ji[a] * jl[b];
+        }
         for (int a = 0; a < n; a++)
-          for (int b = 0; b < n; b++)
-            B[a * n + b] += wl * (l == 0 ? gi[a] * gi[b] : gi[a] * gl[b] + gl[a] * gi[b]);
+          for (int b = 0; b < n; b++) B[a * n + b] += wl * (S[a * n + b] + S[b * n + a]);
       }
     }
-    free(g);
   }
-  return PF_OK;
 }
 
 /* ---------------------------------------------------------------- angle-error draws */
@@ -218,8 +258,11 @@ typedef struct draw_ctx {
   pf_sim **sims;      /* nthreads * nruns */
   double **abuf;      /* nthreads: perturbed angles (longest run) */
   double **rbuf;      /* nthreads: m residuals */
+  const double *Ai;   /* (J^T J)^-1 */
   double *g;          /* ndraws * n: J^T u per draw */
-  double *usq;        /* ndraws: sum u^2 */
+  double *usq;        /* ndraws: |(I - H) u|^2, the part of the cost the fit leaves */
+  double *lag;        /* ndraws * nruns * 2: that part's sum of squares and of lag-1
+                         products over each run's force rows */
   int *st;            /* ndraws */
   pf_sim *const *ref; /* nruns: simulated with the recorded angles (their geometry cache) */
 } draw_ctx;
@@ -265,14 +308,33 @@ static int draw_task(size_t dr, int thread, void *user) {
   gsl_rng_free(rng);
   c->st[dr] = st;
   if (st) return 0;
-  double *g = c->g + dr * (size_t)n, s2 = 0;
+  /* u = r_pert - r0; the fit absorbs its part in the span of J (a smooth error moves the
+   * estimate), so what stays in the residuals is (I - H) u = u - J A^-1 J^T u */
+  double *g = c->g + dr * (size_t)n, s2 = 0, d[PF_ID_MAXP];
   for (int a = 0; a < n; a++) g[a] = 0;
   for (long i = 0; i < P->m; i++) {
-    const double u = r[i] - c->r0[i];
-    s2 += u * u;
-    for (int a = 0; a < n; a++) g[a] += P->w[i] > 0 ? c->J[i * n + a] * u : 0;
+    r[i] -= c->r0[i];
+    for (int a = 0; a < n; a++) g[a] += P->w[i] > 0 ? c->J[i * n + a] * r[i] : 0;
+  }
+  for (int a = 0; a < n; a++) {
+    d[a] = 0;
+    for (int b = 0; b < n; b++) d[a] += c->Ai[a * n + b] * g[b];
+  }
+  for (long i = 0; i < P->m; i++) {
+    for (int a = 0; a < n; a++) r[i] -= c->J[i * n + a] * d[a];
+    s2 += r[i] * r[i];
   }
   c->usq[dr] = s2;
+  for (int k = 0; k < P->nruns; k++) {
+    const double *u = r + P->off[k];
+    double l0 = 0, l1 = 0;
+    for (size_t i = 0; i < P->runs[k].data->n; i++) {
+      l0 += u[i] * u[i];
+      if (i > 0) l1 += u[i] * u[i - 1];
+    }
+    c->lag[(dr * (size_t)P->nruns + (size_t)k) * 2] = l0;
+    c->lag[(dr * (size_t)P->nruns + (size_t)k) * 2 + 1] = l1;
+  }
   return 0;
 }
 
@@ -303,8 +365,18 @@ static int coarse_residuals(const id_prob *P, const double *x, const double *r, 
 }
 
 /* B_in = mean over draws of g g^T; *usq_mean = mean sum u^2. Returns PF_OK or NOMEM. */
+/* What the angle-error draws say about the residuals of a right model (docs/identify.md,
+ * misfit tests): the mean and the variance over the draws of the part of the cost they
+ * leave, and per run the force rows' sum of squares and lag-1 products of each draw. */
+typedef struct angle_stats {
+  double usq_mean, usq_var;
+  double *lag; /* ndraws * nruns * 2, owned by the caller (free) */
+  int ndraws;
+} angle_stats;
+
 static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const double *J,
-                      const double *r, const pf_id_result *res, double *B, double *usq_mean, int *ndraws) {
+                      const double *r, const double *Ai, const pf_id_result *res, double *B,
+                      angle_stats *as) {
   const int K = P->o->input_draws, n = P->n;
   int nthr = P->o->nthreads <= 0 ? pf_ncores() : P->o->nthreads;
   if (nthr > K) nthr = K;
@@ -312,10 +384,11 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   for (int k = 0; k < P->nruns; k++)
     if (P->runs[k].data->n > nmax) nmax = P->runs[k].data->n;
   draw_ctx c = {P, x, J, r, res, calloc((size_t)(nthr * P->nruns), sizeof(pf_sim *)),
-                calloc((size_t)nthr, sizeof(double *)), calloc((size_t)nthr, sizeof(double *)),
+                calloc((size_t)nthr, sizeof(double *)), calloc((size_t)nthr, sizeof(double *)), Ai,
                 malloc((size_t)K * (size_t)n * sizeof(double)), malloc((size_t)K * sizeof(double)),
-                calloc((size_t)K, sizeof(int)), L->sims};
-  int st = (c.sims && c.abuf && c.rbuf && c.g && c.usq && c.st) ? PF_OK : PF_ERR_NOMEM;
+                calloc((size_t)K * (size_t)P->nruns * 2, sizeof(double)), calloc((size_t)K, sizeof(int)),
+                L->sims};
+  int st = (c.sims && c.abuf && c.rbuf && c.g && c.usq && c.lag && c.st) ? PF_OK : PF_ERR_NOMEM;
   for (int t = 0; !st && t < nthr; t++) {
     c.abuf[t] = malloc(nmax * sizeof(double));
     c.rbuf[t] = malloc((size_t)P->m * sizeof(double));
@@ -331,20 +404,25 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   if (!st) st = pf_parallel_for((size_t)K, nthr, draw_task, &c, NULL, NULL);
   free(r0c);
   int used = 0;
-  double us = 0;
+  double us = 0, us2 = 0;
   memset(B, 0, (size_t)n * (size_t)n * sizeof *B);
   for (int d = 0; !st && d < K; d++) {
     if (c.st[d] == PF_ERR_NOMEM) st = PF_ERR_NOMEM;
     if (c.st[d]) continue; /* a draw the model cannot simulate is left out */
+    if (used != d) /* compact the used draws' lag sums to the front */
+      memmove(c.lag + (size_t)used * P->nruns * 2, c.lag + (size_t)d * P->nruns * 2,
+              (size_t)P->nruns * 2 * sizeof(double));
     used++;
-    us += c.usq[d];
+    us += c.usq[d], us2 += c.usq[d] * c.usq[d];
     for (int a = 0; a < n; a++)
       for (int b = 0; b < n; b++) B[a * n + b] += c.g[d * n + a] * c.g[d * n + b];
   }
   if (used > 0)
     for (int i = 0; i < n * n; i++) B[i] /= used;
-  *usq_mean = used > 0 ? us / used : 0;
-  *ndraws = used;
+  as->usq_mean = used > 0 ? us / used : 0;
+  as->usq_var = used > 1 ? fmax(us2 - us * us / used, 0) / (used - 1) : 0;
+  as->ndraws = used;
+  as->lag = c.lag;
   for (int t = 0; c.sims && t < nthr * P->nruns; t++) pf_sim_destroy(c.sims[t]);
   for (int t = 0; t < nthr; t++) {
     if (c.abuf) free(c.abuf[t]);
@@ -352,6 +430,23 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   }
   free(c.sims), free(c.abuf), free(c.rbuf), free(c.g), free(c.usq), free(c.st);
   return st;
+}
+
+/* The lag-1 autocorrelation of run k's force residuals that the angle error explains (the
+ * draws' mean lag-1 products over the sensor noise plus their mean sum of squares), and
+ * the spread of that correlation over the draws (sd), into res->mf[k]. sensor: the
+ * expected sum of squares of the weighted sensor noise over those rows. */
+static void angle_lag1(const angle_stats *as, int nruns, int k, double sensor, pf_id_misfit *mf) {
+  double l0 = 0, l1 = 0, rho = 0, rho2 = 0;
+  for (int d = 0; d < as->ndraws; d++) {
+    const double a0 = as->lag[((size_t)d * nruns + k) * 2], a1 = as->lag[((size_t)d * nruns + k) * 2 + 1];
+    l0 += a0, l1 += a1;
+    const double rd = a1 / (sensor + a0);
+    rho += rd, rho2 += rd * rd;
+  }
+  const int K = as->ndraws;
+  mf->lag1_expected = K > 0 ? (l1 / K) / (sensor + l0 / K) : 0;
+  mf->lag1_sd = K > 1 ? sqrt(fmax(rho2 - rho * rho / K, 0) / (K - 1)) : 0;
 }
 
 /* ---------------------------------------------------------------- covariance */
@@ -387,16 +482,19 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
   res->cov_method = P->o->cov_method;
   /* expected s^2 of a right model: sensor noise (reduced by the effective-variance
    * weights) plus, below, the propagated angle error */
-  double sn = 0;
+  double sn = 0, snF[PF_ID_MAXRUNS];
   for (int k = 0; k < P->nruns; k++) {
     const long T = (long)P->runs[k].data->n;
+    snF[k] = 0;
     for (long i = 0; i < T; i++) {
       const double w = P->w[P->off[k] + i] * P->o->sigma_force_N;
-      sn += w * w;
+      snF[k] += w * w;
     }
-    sn += (double)T * (P->use_pmu[k] + P->use_p1[k]);
+    sn += snF[k] + (double)T * (P->use_pmu[k] + P->use_p1[k]);
+    res->mf[k].lag1_expected = res->mf[k].lag1_sd = 0;
   }
   res->s2_expected = sn / (double)m;
+  res->s2_angle_var = 0;
   if (!(rc >= 1e-14)) {
     int len = snprintf(res->cov_msg, sizeof res->cov_msg,
                        "the Jacobian is rank deficient (reciprocal condition number of J^T J "
@@ -412,20 +510,32 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
   for (int j = 0; j < n; j++)
     res->se_classic[j] = sqrt(C[j * n + j]) * fabs(id_dpdx(P, j, x[j]));
   if (P->o->cov_method == PF_ID_COV_ROBUST) {
-    if (newey_west(P, J, r, B, &res->hac_lag) != PF_OK)
-      return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the scores");
-    for (int i = 0; i < n * n; i++) B[i] *= (double)m / (double)(m - n);
-    sandwich(Ai, B, n, C);
+    /* the angle error first: its draws say how serially correlated a right model's
+     * residuals are, which decides the HAC lag */
     int any = 0;
     for (int k = 0; k < P->nruns; k++) any |= res->angle[k].sigma_rad > 0;
     if (any && P->o->input_draws > 0) {
-      double Bin[PF_ID_MAXP * PF_ID_MAXP], usq = 0;
-      if (angle_meat(P, L, x, J, r, res, Bin, &usq, &res->input_draws) != PF_OK)
-        return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the angle-error draws");
-      sandwich(Ai, Bin, n, Cin);
-      for (int i = 0; i < n * n; i++) C[i] += Cin[i];
-      res->s2_expected += usq / (double)m;
+      double Bin[PF_ID_MAXP * PF_ID_MAXP];
+      angle_stats as = {0};
+      const int sa = angle_meat(P, L, x, J, r, Ai, res, Bin, &as);
+      res->input_draws = as.ndraws;
+      if (sa == PF_OK) {
+        sandwich(Ai, Bin, n, Cin);
+        /* the cost's angle part: its mean, and its spread over realisations plus the cross
+         * term with the sensor noise (variance 4 x its mean in weighted units) and the
+         * uncertainty of the mean from the draws, which widen the s^2 band */
+        const double nu = (double)(m - n), K = as.ndraws > 0 ? as.ndraws : 1;
+        res->s2_expected += as.usq_mean / nu;
+        res->s2_angle_var = (as.usq_var * (1 + 1 / K) + 4 * as.usq_mean * sn / (double)m) / (nu * nu);
+        for (int k = 0; k < P->nruns; k++) angle_lag1(&as, P->nruns, k, snF[k], &res->mf[k]);
+      }
+      free(as.lag);
+      if (sa != PF_OK) return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the angle-error draws");
     }
+    stationary_hac(P, J, r, res, B, &res->hac_lag);
+    for (int i = 0; i < n * n; i++) B[i] *= (double)m / (double)(m - n);
+    sandwich(Ai, B, n, C);
+    for (int i = 0; i < n * n; i++) C[i] += Cin[i];
     for (int j = 0; j < n; j++) res->input_var_share[j] = C[j * n + j] > 0 ? Cin[j * n + j] / C[j * n + j] : 0;
   }
   to_si(P, x, C, res);

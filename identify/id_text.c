@@ -121,23 +121,25 @@ char *pf_id_advice(const pf_id_result *res, const pf_id_run *runs, int nruns, in
 
 static void misfit_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs, int nruns) {
   if (res->misfit & PF_ID_MISFIT_S2)
-    sb_printf(s, "WARNING: misfit: s^2 = %.4g is outside [%.4g, %.4g], the %.1f %% chi-square band "
-                 "(%ld dof) around its expected value %.4g: the model or the noise levels (--sigma) "
-                 "do not match the data\n", res->s2, res->s2_lo, res->s2_hi, 100 * (1 - 1e-3),
-              res->dof, res->s2_expected);
+    sb_printf(s, "WARNING: misfit: s^2 = %.4g is outside [%.4g, %.4g], the %.1f %% band (chi-square, "
+                 "%ld dof, widened by the angle error's spread) around its expected value %.4g: the "
+                 "model or the noise levels (--sigma) do not match the data\n", res->s2, res->s2_lo,
+              res->s2_hi, 100 * (1 - 1e-3), res->dof, res->s2_expected);
   for (int k = 0; k < nruns && k < res->nruns; k++) {
     const pf_id_misfit *mf = &res->mf[k];
     const char *b = base_name(runs[k].data->path);
-    if (fabs(mf->lag1) > res->autocorr_limit)
+    if (fabs(mf->lag1 - mf->lag1_expected) > mf->lag1_limit)
       sb_printf(s, "WARNING: misfit: %s: force residuals are serially correlated: lag-1 "
-                   "autocorrelation %.3f (Durbin-Watson %.3f, Ljung-Box Q = %.4g over %d lags, "
-                   "p = %.2g) above %.2f: structure the model does not reproduce, or coloured "
-                   "sensor noise. The intervals allow for the correlation (Newey-West, lag %d "
-                   "samples) but may still be too narrow: with force noise correlated over "
-                   "5-50 ms they held the truth in about 85-90 %% of runs, not 95 %% "
+                   "autocorrelation %.3f (%.3f of it expected from the encoder's held offsets; "
+                   "Durbin-Watson %.3f, Ljung-Box Q = %.4g over %d lags, p = %.2g), more than "
+                   "%.3f beyond the expected: structure the model does not reproduce, or coloured "
+                   "sensor noise. The intervals allow for the correlation (long-run variance of "
+                   "stationary residuals, Bartlett lag up to %d samples, lengthened to the "
+                   "residuals' correlation time) but may still be too narrow: with force noise "
+                   "correlated over 5-50 ms they held the truth in about 90 %% of runs, not 95 %% "
                    "(docs/identify.md)\n",
-                b, mf->lag1, mf->dw, mf->ljung_box, mf->lb_lags, mf->lb_p, res->autocorr_limit,
-                res->hac_lag);
+                b, mf->lag1, mf->lag1_expected, mf->dw, mf->ljung_box, mf->lb_lags, mf->lb_p,
+                mf->lag1_limit, res->hac_lag);
     if (mf->edge_ratio > mf->edge_limit)
       sb_printf(s, "WARNING: misfit: %s: residuals within 100 ms after the input's steps are "
                    "%.3g x larger (RMS) than elsewhere (limit %.3g, %ld samples): the transients "
@@ -192,7 +194,8 @@ static void param_table(sbuf *s, const pf_id_result *res) {
     char an[128] = " (the angle error is not included: unknown)";
     if (res->input_draws) snprintf(an, sizeof an, " + the angle error propagated through the model "
                                    "by %d draws", res->input_draws);
-    sb_printf(s, "(robust s.e.: Newey-West lag %d samples%s; se/clas. = ratio to the classic "
+    sb_printf(s, "(robust s.e.: long-run variance of stationary residuals, Bartlett lag up to %d "
+                 "samples%s; se/clas. = ratio to the classic "
                  "s^2 (J^T J)^-1 s.e.; angle_%% = share of the variance due to the angle error)\n",
               res->hac_lag, an);
   }

@@ -187,7 +187,8 @@ typedef struct pf_id_options {
                             32 (0 = none); fixed seeds: deterministic */
   int hac_lag;           /* Newey-West lag in samples; 0 (default) = 4 (T/100)^(2/9) */
   double misfit_alpha;   /* false-alarm rate of each misfit test, default 1e-3 */
-  double autocorr_limit; /* |lag-1 autocorrelation| of the residuals that warns, def. 0.2 */
+  double autocorr_limit; /* |lag-1 autocorrelation| of the residuals beyond what the angle
+                            error explains that warns, def. 0.2 */
   double fail_s2_factor; /* s^2 above this x its expected value: the fit FAILED, def. 10 */
   double fail_range;     /* an estimate beyond start x/÷ this: FAILED (absurd), def. 1000 */
   double nonlin_limit;   /* an interval at one of whose ends the cost, profiled over the
@@ -250,6 +251,13 @@ enum { PF_ID_MISFIT_S2 = 1,       /* s^2 outside its chi-square band */
 /* Misfit diagnostics of one run (force residuals, weighted). */
 typedef struct pf_id_misfit {
   double lag1;          /* lag-1 autocorrelation of the weighted force residuals */
+  double lag1_expected; /* the part of it the angle error explains (mean over the
+                           angle-error draws: an encoder offset held over a stretch of
+                           constant angle is one error for the whole stretch); 0 without */
+  double lag1_sd;       /* its spread over the draws (standard deviation) */
+  double lag1_limit;    /* |lag1 - lag1_expected| above this warns: autocorr_limit, or
+                           z sqrt(lag1_sd^2 + 1/T) if wider (z: the normal quantile of
+                           misfit_alpha / 2, T samples) */
   double dw;            /* Durbin-Watson statistic (about 2 (1 - lag1)) */
   double ljung_box;     /* Ljung-Box Q over lb_lags lags */
   int lb_lags;
@@ -352,7 +360,11 @@ typedef struct pf_id_result {
   /* misfit */
   double s2_expected;           /* expected s^2 for a right model (sensor noise + angle
                                    error propagated), 1 without angle error */
-  double s2_lo, s2_hi;          /* chi-square band (misfit_alpha two-sided, m - n dof) */
+  double s2_angle_var;          /* variance of the angle error's part of s^2 over
+                                   realisations of that error (from the draws; 0 without) */
+  double s2_lo, s2_hi;          /* band of s^2 (misfit_alpha two-sided): the chi-square
+                                   band of the sensor noise (m - n dof), its half-widths
+                                   widened in quadrature by the angle part's spread */
   int misfit;                   /* PF_ID_MISFIT_* */
   pf_id_misfit mf[PF_ID_MAXRUNS];
   /* correlated pairs */
