@@ -271,7 +271,7 @@ static void test_design_small(const pf_params *p, const pf_id_spec *sp) {
   CHECK(pf_design_run_verify(&truth, &start, sp, &r1.exp, &o, 7, &v, &err) == 0);
   for (int j = 0; j < sp->n; j++) {
     CHECK(fabs(v.rel_err[j]) < 4 * v.pred_rse[j]);
-    /* identify's own s.e. (robust: Newey-West and angle-error draws) near the prediction */
+    /* identify's own s.e. (robust: stationary HAC and angle-error draws) near the prediction */
     if (!(v.fit.rse[j] < 1.6 * v.pred_rse[j])) fprintf(stderr, "%d: fit %g pred %g\n", j, v.fit.rse[j], v.pred_rse[j]);
     CHECK(v.fit.rse[j] < 1.6 * v.pred_rse[j] && v.fit.rse[j] > v.pred_rse[j] / 1.6);
   }

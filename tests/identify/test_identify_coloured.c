@@ -3,8 +3,9 @@
  * rig-like 2-s steps recording (tests/identify/rig_recording.h) with AR(1) force noise of
  * 20 ms correlation time added (0.05 N stationary, on top of the white 0.05 N): in the
  * stress study (docs/identify.md, Coverage) such noise left the robust intervals holding
- * the truth in 85-90 % of runs instead of 95 %, as Newey-West with a finite lag and
- * residuals that sum to zero at the estimate under-estimate a long-run variance.
+ * the truth in about 90 % of runs instead of 95 % even with the HAC lag lengthened to the
+ * residuals' correlation time (residuals that sum to zero at the estimate under-estimate
+ * a long-run variance).
  * Checks: the serial-correlation misfit fires, and both the verdict and the summary text
  * say that the intervals may be too narrow (not only that the model may be wrong).
  */
@@ -41,9 +42,10 @@ int main(void) {
   start.muscle.E *= 1.1, start.valve.zeta *= 0.9, start.flow.C *= 1.1;
   pf_error err;
   CHECK(rig_fit(&d, &start, 0.09, &res, &err) == PF_OK);
-  fprintf(stderr, "lag-1 %.3f, Newey-West lag %d, verdict %s:\n%s\n", res.mf[0].lag1, res.hac_lag,
+  fprintf(stderr, "lag-1 %.3f, HAC lag %d, verdict %s:\n%s\n", res.mf[0].lag1, res.hac_lag,
           pf_id_verdict_name(res.verdict), res.verdict_msg);
   CHECK(res.misfit & PF_ID_MISFIT_AUTOCORR);
+  CHECK(res.hac_lag >= 40); /* lengthened to the noise's correlation time (20 samples) */
   CHECK(res.verdict == PF_ID_VERDICT_WARNING);
   CHECK(strstr(res.verdict_msg, "intervals may be too narrow") != NULL);
   pf_id_run run = {&d, start, 0};
