@@ -95,7 +95,7 @@ typedef struct pf_params {
     double rho0;  /* air density at normal conditions, kg/m^3 */
     double g;     /* gravity, m/s^2 (acts along +y) */
   } environment;
-  struct {
+  struct pf_input_params { /* named: the simulation's time cubics are keyed on it */
     int interp; /* pf_interp for alpha_1(t) */
   } input;
   struct {

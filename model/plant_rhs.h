@@ -163,11 +163,26 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, co
   const pf_params *p = &m->p;
   pf_sim *s = c->s;
   const int vc = p->muscle.volume_change && dy;
-  double rate = 0.0;
-  const double a1 = pf__input_a1(s, p->input.interp, t, vc ? &rate : NULL);
+  double rate = 0.0, a1;
   kin_pt k;
-  int st = kin_at(c, geo, t, a1, vc, &k);
-  if (st != PF_OK) return st;
+  const pf_tseg *T = NULL;
+  if (s->tseg_use && !geo) { /* the segment's time cubic (tseg_use implies no volume change) */
+    const double tc = pf__input_clamp(s, t);
+    const size_t i = pf__find_seg(s, tc);
+    if (s->tseg[i].ok) {
+      T = &s->tseg[i];
+      const double dx = tc - s->t[i];
+      const v2d lo = v2_ld(T->q[0]) + dx * (v2_ld(T->q[1]) + dx * (v2_ld(T->q[2]) + dx * v2_ld(T->q[3])));
+      const v2d hi = v2_ld(T->q[0] + 2) +
+                     dx * (v2_ld(T->q[1] + 2) + dx * (v2_ld(T->q[2] + 2) + dx * v2_ld(T->q[3] + 2)));
+      a1 = lo[0]; k.kF = lo[1]; k.kW1 = hi[0]; k.l5 = hi[1]; k.dl5_da = 0.0;
+    }
+  }
+  if (!T) {
+    a1 = pf__input_a1(s, p->input.interp, t, vc ? &rate : NULL);
+    const int st = kin_at(c, geo, t, a1, vc, &k);
+    if (st != PF_OK) return st;
+  }
   chain_pt q;
   if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
   alg_pt A;

@@ -19,6 +19,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #define NY 5 /* state: p1, q1, P_mu, z_I, z_D */
 /* Switching functions of the right-hand side's kinks (pf__plant and pf__rhs fill g; a kink lies
@@ -55,6 +56,33 @@ typedef struct pf_samp {
   double Fs;        /* spring force k_m C_att + F_m0, N */
   double l;         /* muscle length, m (the outputs check its domain) */
 } pf_samp;
+
+/* Per-segment time cubic (the hot path of the right-hand side): a1 and the cached
+ * kinematics kF, kW1, l5 on input segment [t_i, t_i+1] as cubics in dx = t - t_i,
+ * v = q[0] + dx (q[1] + dx (q[2] + dx q[3])) with q[j][0..3] for (a1, kF, kW1, l5).
+ * The a1 column is the input interpolant's own polynomial (the same numbers as
+ * pf__input_a1); kF, kW1, l5 are the cubic Hermite in t of the composite
+ * f(a1(t)), from the cached values and a1-derivatives at the two samples and the
+ * interpolant's slopes there. ok = 1 when that cubic agrees with the a1-Hermite of pf_geo
+ * (the interpolant it replaces) to PF_TSEG_REL of each quantity's largest magnitude at
+ * three interior points; else (a wide segment, a sharp bend of a1(t), no derivatives)
+ * the right-hand side takes the a1 path as before. Functions of the input, the linkage
+ * (through pf_geo) and input.interp: keyed on pf_params.input with a valid geometry. */
+typedef struct pf_tseg {
+  double q[4][4];
+  int ok;
+} pf_tseg;
+#define PF_TSEG_REL 1e-12
+
+/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
+ * each lane does the scalar operations in the same order, so the results are the same. */
+typedef double v2d __attribute__((vector_size(16)));
+typedef long long v2i __attribute__((vector_size(16)));
+static inline v2d v2_ld(const double *p) {
+  v2d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
 
 /* Largest a1 change across one input segment for which the RHS kinematics are taken
  * from the cubic Hermite interpolant of the cached sample values instead of the closed
@@ -112,6 +140,10 @@ struct pf_sim {
   double geo_kF_max, geo_l5_lo, geo_l5_hi; /* max |kF| and the l5 range over the samples */
   double geo_alo, geo_ahi;          /* the assemblable a1 range of the cached linkage, rad */
   size_t geo_outside;               /* first sample outside [alpha_min, alpha_max], n if none */
+  pf_tseg *tseg;                    /* per-segment time cubics (n - 1 entries) */
+  int tseg_valid;                   /* 0 after any change of the geometry cache */
+  struct pf_input_params tseg_key;  /* its key */
+  int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
   pf_samp *samp;                    /* per-sample output cache */
   int samp_valid;                   /* 0 after any change of the geometry cache */
   struct pf_muscle_params samp_km;  /* its key */
@@ -237,14 +269,16 @@ static inline size_t pf__find_seg(pf_sim *s, double t) {
   return i;
 }
 
-/* a1(t) and da1/dt; t is clamped to the sampled interval (never extrapolate; written so
- * that each clamp is one max or min instruction, a NaN t stays NaN). */
-static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate) {
+/* t clamped to the sampled interval (never extrapolate; written so that each clamp is one
+ * max or min instruction, a NaN t stays NaN). */
+static inline double pf__input_clamp(const pf_sim *s, double t) {
   const double t0 = s->t[0], tn = s->t[s->n - 1];
   t = t < t0 ? t0 : t;
-  t = t > tn ? tn : t;
-  const size_t i = pf__find_seg(s, t);
-  const double dx = t - s->t[i];
+  return t > tn ? tn : t;
+}
+
+/* a1 and da1/dt at dx = t - t_i on segment i. */
+static inline double pf__input_a1_seg(const pf_sim *s, int interp, size_t i, double dx, double *rate) {
   if (interp == PF_INTERP_LINEAR) {
     const double sl = (s->a1[i + 1] - s->a1[i]) / (s->t[i + 1] - s->t[i]);
     if (rate) *rate = sl;
@@ -253,6 +287,13 @@ static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate)
   const double a = s->ca[i], b = s->cb[i], c = s->cc[i];
   if (rate) *rate = c + dx * (2 * b + 3 * a * dx);
   return s->a1[i] + dx * (c + dx * (b + dx * a));
+}
+
+/* a1(t) and da1/dt, t clamped to the sampled interval. */
+static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate) {
+  t = pf__input_clamp(s, t);
+  const size_t i = pf__find_seg(s, t);
+  return pf__input_a1_seg(s, interp, i, t - s->t[i], rate);
 }
 
 static inline double pf__input_vref(pf_sim *s, double t) {

@@ -209,15 +209,6 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
-/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
- * each lane does the scalar operations in the same order, so the results are the same. */
-typedef double v2d __attribute__((vector_size(16)));
-typedef long long v2i __attribute__((vector_size(16)));
-static inline v2d v2_ld(const double *p) {
-  v2d v;
-  memcpy(&v, p, sizeof v);
-  return v;
-}
 static inline v2d v2_abs(v2d x) {
   const v2i m = {INT64_MAX, INT64_MAX};
   return (v2d)((v2i)x & m);
@@ -499,9 +490,10 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->turn = malloc(n_max * sizeof(size_t));
     s->geo = malloc(n_max * sizeof(pf_geo));
     s->samp = malloc(n_max * sizeof(pf_samp));
+    s->tseg = malloc(n_max * sizeof(pf_tseg));
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -518,7 +510,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->buf);
+  free(s->geo); free(s->samp); free(s->tseg); free(s->buf);
   free(s);
 }
 
@@ -607,6 +599,7 @@ static void geo_segments(pf_sim *s) {
     tr->theta1_rad[i] = g->th1; tr->theta2_rad[i] = g->th2; tr->beta_rad[i] = g->beta;
   }
   s->samp_valid = 0;
+  s->tseg_valid = 0;
   for (size_t i = 0; i + 1 < s->n; i++) {
     pf_geo *g = &s->geo[i];
     const double da = s->a1[i + 1] - s->a1[i];
@@ -722,6 +715,67 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
+/* The time cubic of segment i (pf_tseg) from the geometry cache; ok = 0 where it does
+ * not reproduce the a1-Hermite within tol[] (kF, kW1, l5) at a quarter, half and three
+ * quarters of the segment. */
+static void tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3], pf_tseg *T) {
+  const pf_geo *g = &s->geo[i];
+  memset(T, 0, sizeof *T);
+  const double h = s->t[i + 1] - s->t[i];
+  double r0, r1; /* the interpolant's slopes at the two ends of the segment */
+  T->q[0][0] = pf__input_a1_seg(s, interp, i, 0.0, &r0);
+  pf__input_a1_seg(s, interp, i, h, &r1);
+  if (interp == PF_INTERP_LINEAR)
+    T->q[1][0] = r0;
+  else {
+    T->q[1][0] = s->cc[i]; T->q[2][0] = s->cb[i]; T->q[3][0] = s->ca[i];
+  }
+  const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
+  if (g->herm == 2) { /* a1 does not move: the sample's values */
+    for (int q = 0; q < 3; q++) T->q[0][q + 1] = v0[q];
+    T->ok = 1;
+    return;
+  }
+  if (g->herm != 1) return;
+  const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
+  for (int q = 0; q < 3; q++) {
+    const double m0 = d0[q] * r0, m1 = d1[q] * r1, sl = (v1[q] - v0[q]) / h;
+    T->q[0][q + 1] = v0[q];
+    T->q[1][q + 1] = m0;
+    T->q[2][q + 1] = (3 * sl - 2 * m0 - m1) / h;
+    T->q[3][q + 1] = (m0 + m1 - 2 * sl) / (h * h);
+  }
+  for (int j = 1; j <= 3; j++) {
+    const double dx = 0.25 * j * h;
+    const double th = (pf__input_a1_seg(s, interp, i, dx, NULL) - s->a1[i]) * g->inv_da;
+    for (int q = 0; q < 3; q++) {
+      const double va = v0[q] + th * (g->pc[q][0] + th * (g->pc[q][1] + th * g->pc[q][2]));
+      const double vt = T->q[0][q + 1] + dx * (T->q[1][q + 1] + dx * (T->q[2][q + 1] + dx * T->q[3][q + 1]));
+      if (!(fabs(va - vt) <= tol[q])) return;
+    }
+  }
+  T->ok = 1;
+}
+
+/* The time cubics (pf_tseg) for this run, unless they are valid for this input rule, and
+ * whether the right-hand side uses them: not with the closed-form kinematics (a test
+ * hook) and not with the volume change, whose rate term takes dl5/da1 and da1/dt from
+ * the a1 path. */
+static void fill_tseg(const pf_model *m, pf_sim *s) {
+  const pf_params *p = &m->p;
+  s->tseg_use = !s->exact_kin && !p->muscle.volume_change;
+  if (!s->tseg_use || (s->tseg_valid && memcmp(&s->tseg_key, &p->input, sizeof s->tseg_key) == 0)) return;
+  double mx[3] = {0.0, 0.0, 0.0};
+  for (size_t i = 0; i < s->n; i++) {
+    const double v[3] = {s->geo[i].kF, s->geo[i].kW1, s->geo[i].l5};
+    for (int q = 0; q < 3; q++) mx[q] = fmax(mx[q], fabs(v[q]));
+  }
+  const double tol[3] = {PF_TSEG_REL * mx[0], PF_TSEG_REL * mx[1], PF_TSEG_REL * mx[2]};
+  for (size_t i = 0; i + 1 < s->n; i++) tseg_fill(s, p->input.interp, i, tol, &s->tseg[i]);
+  memcpy(&s->tseg_key, &p->input, sizeof s->tseg_key);
+  s->tseg_valid = 1;
+}
+
 /* The per-sample output cache (pf_samp) and the trace's stroke column from the geometry
  * cache, unless they are valid for these muscle and spring parameters. A sample whose
  * muscle length is outside (0, h) keeps NaN terms: its output reports the domain error. */
@@ -794,6 +848,7 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
   fill_samp(m, s);
+  fill_tseg(m, s);
   if (s->geo_outside < s->n) {
     s->st.first_outside_t = s->t[s->geo_outside];
     s->st.outside_a1 = s->a1[s->geo_outside];
@@ -1169,6 +1224,7 @@ pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, d
                 double *fth, pf_error *err) {
   int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
+  fill_tseg(m, s);
   if (s->ngeo) prepare_geo_models(m, s);
   ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0, 0};
   lin L;

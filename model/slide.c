@@ -59,18 +59,34 @@ static void kin_slope(ctx *c, const lin *L, geo_dir *g) {
   if (pf__kin_deriv(c->m, L->a1, &d)) { g->kF = d.kF; g->kW1 = d.kW1; g->l5 = d.l5; }
 }
 
+/* da1/dt at L and, into g, the time derivatives of kF, kW1, l5 from the interpolant the
+ * right-hand side used there: the segment's time cubic (pf_tseg) or kin_slope times da1/dt. */
+static double kin_rates(ctx *c, const lin *L, geo_dir *g) {
+  pf_sim *s = c->s;
+  double rate;
+  pf__input_a1(s, c->m->p.input.interp, L->t, &rate); /* also finds the segment */
+  const pf_tseg *T = &s->tseg[s->seg];
+  if (s->tseg_use && T->ok) {
+    const double dx = pf__input_clamp(s, L->t) - s->t[s->seg];
+    double *v[3] = {&g->kF, &g->kW1, &g->l5};
+    for (int q = 1; q <= 3; q++) *v[q - 1] = T->q[1][q] + dx * (2 * T->q[2][q] + dx * 3 * T->q[3][q]);
+    g->dl5_da = 0.0;
+    return rate;
+  }
+  kin_slope(c, L, g);
+  g->kF *= rate; g->kW1 *= rate; g->l5 *= rate;
+  return rate;
+}
+
 /* du/dt with z_I frozen at the point L just evaluated with its state derivative dy:
  * Kp de/dt + Kd d(de_f)/dt, de/dt = dF_ref/dt - dF/dt, dF/dt = dF/dP_mu dP_mu/dt +
  * dF/da1 da1/dt (the chain of plant.c along the direction (dy, da1/dt)). Linearizes L. */
 static double du_frozen(ctx *c, lin *L, const double *dy) {
   const pf_model *m = c->m;
   const pf_params *p = &m->p;
-  double rate;
-  pf__input_a1(c->s, p->input.interp, L->t, &rate);
   pf__linearize(m, L);
   geo_dir g;
-  kin_slope(c, L, &g);
-  g.kF *= rate; g.kW1 *= rate; g.l5 *= rate;
+  const double rate = kin_rates(c, L, &g);
   const double dF = pf__tangent(c, L, SP_ALPHA1, &g, dy, NULL, NULL);
   const double de = (L->contact ? p->object.K_obj * rate : 0.0) - dF;
   const double dde = (de - dy[4]) * m->inv_Tf;
