@@ -295,6 +295,10 @@ void pf__muscle_consts(const pf_params *p, pf__muscle_k *k) {
   k->inv_n = 1.0 / n;
   k->elastic0 = p->muscle.E * 2.0 * PF_PI * p->muscle.r_i * p->muscle.s_i / p->muscle.l_i;
   k->Esi_ri = p->muscle.E * p->muscle.s_i / p->muscle.r_i;
+  k->dFp_a = k->inv_n * k->inv_2pin + k->inv_4pin2;
+  k->dFp_b = k->h2sq * k->inv_4pin2;
+  k->Fq1 = k->inv_n * k->Esi_ri * k->inv_2pin;
+  k->Fq2 = p->muscle.E * p->muscle.s_i * k->inv_n;
 }
 
 void pf__flow_consts(const pf_params *p, pf__flow_k *k) {

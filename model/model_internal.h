@@ -24,6 +24,9 @@ typedef struct pf__muscle_k {
   double inv_n;      /* 1 / n_i */
   double elastic0;   /* 2 pi r_i s_i E / l_i: slope of the axial elastic term, N/m */
   double Esi_ri;     /* E s_i / r_i, N/m^2 */
+  /* the same constants combined for pf__muscle_terms */
+  double dFp_a, dFp_b; /* dF_dp = l^2 dFp_a - dFp_b: 1/(2 pi n_i^2) + 1/(4 pi n_i^2), h^2/(4 pi n_i^2) */
+  double Fq1, Fq2;     /* (E s_i / r_i) / (2 pi n_i^2) and E s_i / n_i */
 } pf__muscle_k;
 
 /* Derived constants of the ISO 6358 flow (docs/model.md section 7). */
@@ -85,7 +88,9 @@ static inline double pf__muscle_length(const pf_params *p, double C_att) {
  * r = s/(2 pi n_i) equals l^2/n_i [p/(2 pi n_i) - (E s_i / r_i)(1/(2 pi n_i) - r_i/s)].
  * The force is affine in the gauge pressure pg: F_mu = F0 + dF_dp pg with
  * dF_dp = l^2/(2 pi n_i^2) - (h^2 - l^2)/(4 pi n_i^2) (the fibre term minus the end-cap
- * term) and F0 = 2 pi r_i s_i E (l - l_i)/l_i - l^2/n_i (E s_i / r_i)(1/(2 pi n_i) - r_i/s).
+ * term) and F0 = 2 pi r_i s_i E (l - l_i)/l_i - l^2/n_i (E s_i / r_i)(1/(2 pi n_i) - r_i/s),
+ * evaluated as l^2 (Fq2 / s - Fq1) with the constants of pf__muscle_k; V = pi r^2 l =
+ * s^2 l / (4 pi n_i^2).
  * pf__muscle_terms gives F0 (returned), dF_dp, r and V at length l; pf__muscle_at forms the
  * force from them. These are the only implementation of the muscle force (the simulation
  * caches the terms per input sample and applies pf__muscle_at to them); inline because the
@@ -96,13 +101,12 @@ static inline int pf__muscle_in_domain(const pf_params *p, double l) {
 }
 static inline double pf__muscle_terms(const pf__muscle_k *k, double l, double *dF_dp, double *r_out,
                                       double *V_out) {
-  const double s2 = k->h2sq - l * l;
+  const double ll = l * l, s2 = k->h2sq - ll;
   const double s = sqrt(s2);
-  const double r = s * k->inv_2pin, ll = l * l * k->inv_n;
-  if (r_out) *r_out = r;
-  if (V_out) *V_out = PF_PI * r * r * l;
-  *dF_dp = ll * k->inv_2pin - s2 * k->inv_4pin2;
-  return k->elastic0 * (l - k->l_i) - ll * k->Esi_ri * (k->inv_2pin - k->r_i / s);
+  if (r_out) *r_out = s * k->inv_2pin;
+  if (V_out) *V_out = s2 * l * k->inv_4pin2;
+  *dF_dp = ll * k->dFp_a - k->dFp_b;
+  return k->elastic0 * (l - k->l_i) + ll * (k->Fq2 / s - k->Fq1);
 }
 static inline double pf__muscle_at(double F0, double dF_dp, double pg) { return F0 + dF_dp * pg; }
 static inline double pf__muscle_core(const pf__muscle_k *k, double l, double pg, double *r_out,

@@ -169,7 +169,7 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, co
   if (s->tseg_use && !geo) { /* the segment's time cubic (tseg_use implies no volume change) */
     const double tc = pf__input_clamp(s, t);
     const size_t i = pf__find_seg(s, tc);
-    if (s->tseg[i].ok) {
+    if (s->tseg_ok[i]) {
       T = &s->tseg[i];
       const double dx = tc - s->t[i];
       const v2d lo = v2_ld(T->q[0]) + dx * (v2_ld(T->q[1]) + dx * (v2_ld(T->q[2]) + dx * v2_ld(T->q[3])));

@@ -63,14 +63,13 @@ typedef struct pf_samp {
  * The a1 column is the input interpolant's own polynomial (the same numbers as
  * pf__input_a1); kF, kW1, l5 are the cubic Hermite in t of the composite
  * f(a1(t)), from the cached values and a1-derivatives at the two samples and the
- * interpolant's slopes there. ok = 1 when that cubic agrees with the a1-Hermite of pf_geo
+ * interpolant's slopes there. ok (pf_sim.tseg_ok, apart: a power-of-two stride) = 1 when that cubic agrees with the a1-Hermite of pf_geo
  * (the interpolant it replaces) to PF_TSEG_REL of each quantity's largest magnitude at
  * three interior points; else (a wide segment, a sharp bend of a1(t), no derivatives)
  * the right-hand side takes the a1 path as before. Functions of the input, the linkage
  * (through pf_geo) and input.interp: keyed on pf_params.input with a valid geometry. */
 typedef struct pf_tseg {
   double q[4][4];
-  int ok;
 } pf_tseg;
 #define PF_TSEG_REL 1e-12
 
@@ -131,6 +130,7 @@ struct pf_sim {
   double *t, *a1, *vref; /* input (copies) */
   int has_vref;
   double *ca, *cb, *cc; /* Steffen coefficients per segment (d = a1[i]) */
+  double t0, tn;        /* t[0] and t[n - 1] (the clamps of the hot path) */
   size_t *turn, nturn;  /* the input's turns (simulate.c input_turns), ascending */
   size_t seg;           /* cached segment index for the interpolant */
   pf_geo *geo;          /* per-sample geometry */
@@ -141,6 +141,7 @@ struct pf_sim {
   double geo_alo, geo_ahi;          /* the assemblable a1 range of the cached linkage, rad */
   size_t geo_outside;               /* first sample outside [alpha_min, alpha_max], n if none */
   pf_tseg *tseg;                    /* per-segment time cubics (n - 1 entries) */
+  unsigned char *tseg_ok;           /* and whether each is used */
   int tseg_valid;                   /* 0 after any change of the geometry cache */
   struct pf_input_params tseg_key;  /* its key */
   int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
@@ -263,8 +264,10 @@ static inline size_t pf__find_seg(pf_sim *s, double t) {
   const double *T = s->t;
   const size_t last = s->n - 2; /* the last segment (n >= 2) */
   size_t i = s->seg;
-  while (i < last && t > T[i + 1]) i++;
-  while (i > 0 && t < T[i]) i--;
+  if (t >= T[i]) /* the common case: the same or a later segment */
+    while (i < last && t > T[i + 1]) i++;
+  else
+    while (i > 0 && t < T[i]) i--;
   s->seg = i;
   return i;
 }
@@ -272,7 +275,7 @@ static inline size_t pf__find_seg(pf_sim *s, double t) {
 /* t clamped to the sampled interval (never extrapolate; written so that each clamp is one
  * max or min instruction, a NaN t stays NaN). */
 static inline double pf__input_clamp(const pf_sim *s, double t) {
-  const double t0 = s->t[0], tn = s->t[s->n - 1];
+  const double t0 = s->t0, tn = s->tn;
   t = t < t0 ? t0 : t;
   return t > tn ? tn : t;
 }

@@ -287,16 +287,16 @@ static int near_valve_limit(const double *g0, const double *g1) {
   return fabs(g1[2]) <= fabs(g1[2] - g0[2]) || fabs(g1[3]) <= fabs(g1[3] - g0[3]);
 }
 
-/* en^(-1/3) for en in (0, 1e10]: a bit-level first guess refined by three Newton steps
- * (relative error < 1e-9; the step factor needs a few digits, and cbrt costs ~70
- * instructions a call). */
+/* en^(-1/3) for en in (0, 1e10]: a bit-level first guess (within 4 %) refined by two
+ * Newton steps (relative error below 2e-5; the step factor needs a few digits, and cbrt
+ * costs ~70 instructions a call). */
 static double inv_cbrt(double en) {
   uint64_t i;
   double y;
   memcpy(&i, &en, sizeof i);
   i = 0x553ef0ff289dd796ULL - i / 3;
   memcpy(&y, &i, sizeof y);
-  for (int k = 0; k < 3; k++) y *= (4.0 - en * y * y * y) * (1.0 / 3);
+  for (int k = 0; k < 2; k++) y *= (4.0 - en * y * y * y) * (1.0 / 3);
   return y;
 }
 
@@ -491,9 +491,10 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->geo = malloc(n_max * sizeof(pf_geo));
     s->samp = malloc(n_max * sizeof(pf_samp));
     s->tseg = malloc(n_max * sizeof(pf_tseg));
+    s->tseg_ok = malloc(n_max);
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -510,7 +511,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->tseg); free(s->buf);
+  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->buf);
   free(s);
 }
 
@@ -530,6 +531,8 @@ pf_status pf_sim_set_input(pf_sim *s, size_t n, const double *t, const double *a
   }
   s->n = n;
   memcpy(s->t, t, n * sizeof(double));
+  s->t0 = t[0];
+  s->tn = t[n - 1];
   memcpy(s->a1, a1, n * sizeof(double));
   s->has_vref = vref != NULL;
   if (vref) memcpy(s->vref, vref, n * sizeof(double));
@@ -715,10 +718,10 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
-/* The time cubic of segment i (pf_tseg) from the geometry cache; ok = 0 where it does
+/* The time cubic of segment i (pf_tseg) from the geometry cache; returns ok: 0 where it does
  * not reproduce the a1-Hermite within tol[] (kF, kW1, l5) at a quarter, half and three
  * quarters of the segment. */
-static void tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3], pf_tseg *T) {
+static int tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3], pf_tseg *T) {
   const pf_geo *g = &s->geo[i];
   memset(T, 0, sizeof *T);
   const double h = s->t[i + 1] - s->t[i];
@@ -733,10 +736,9 @@ static void tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3]
   const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
   if (g->herm == 2) { /* a1 does not move: the sample's values */
     for (int q = 0; q < 3; q++) T->q[0][q + 1] = v0[q];
-    T->ok = 1;
-    return;
+    return 1;
   }
-  if (g->herm != 1) return;
+  if (g->herm != 1) return 0;
   const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
   for (int q = 0; q < 3; q++) {
     const double m0 = d0[q] * r0, m1 = d1[q] * r1, sl = (v1[q] - v0[q]) / h;
@@ -751,10 +753,10 @@ static void tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3]
     for (int q = 0; q < 3; q++) {
       const double va = v0[q] + th * (g->pc[q][0] + th * (g->pc[q][1] + th * g->pc[q][2]));
       const double vt = T->q[0][q + 1] + dx * (T->q[1][q + 1] + dx * (T->q[2][q + 1] + dx * T->q[3][q + 1]));
-      if (!(fabs(va - vt) <= tol[q])) return;
+      if (!(fabs(va - vt) <= tol[q])) return 0;
     }
   }
-  T->ok = 1;
+  return 1;
 }
 
 /* The time cubics (pf_tseg) for this run, unless they are valid for this input rule, and
@@ -771,7 +773,7 @@ static void fill_tseg(const pf_model *m, pf_sim *s) {
     for (int q = 0; q < 3; q++) mx[q] = fmax(mx[q], fabs(v[q]));
   }
   const double tol[3] = {PF_TSEG_REL * mx[0], PF_TSEG_REL * mx[1], PF_TSEG_REL * mx[2]};
-  for (size_t i = 0; i + 1 < s->n; i++) tseg_fill(s, p->input.interp, i, tol, &s->tseg[i]);
+  for (size_t i = 0; i + 1 < s->n; i++) s->tseg_ok[i] = (unsigned char)tseg_fill(s, p->input.interp, i, tol, &s->tseg[i]);
   memcpy(&s->tseg_key, &p->input, sizeof s->tseg_key);
   s->tseg_valid = 1;
 }

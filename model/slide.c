@@ -66,7 +66,7 @@ static double kin_rates(ctx *c, const lin *L, geo_dir *g) {
   double rate;
   pf__input_a1(s, c->m->p.input.interp, L->t, &rate); /* also finds the segment */
   const pf_tseg *T = &s->tseg[s->seg];
-  if (s->tseg_use && T->ok) {
+  if (s->tseg_use && s->tseg_ok[s->seg]) {
     const double dx = pf__input_clamp(s, L->t) - s->t[s->seg];
     double *v[3] = {&g->kF, &g->kW1, &g->l5};
     for (int q = 1; q <= 3; q++) *v[q - 1] = T->q[1][q] + dx * (2 * T->q[2][q] + dx * 3 * T->q[3][q]);
