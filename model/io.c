@@ -44,7 +44,7 @@ int pf_trace_ncols(void) { return NTRACE; }
 
 const char *pf_trace_colname(int c) { return (c >= 0 && c < NTRACE) ? trace_names[c] : NULL; }
 
-double *pf_trace_col(const pf_trace *tr, int c) {
+const double *pf_trace_col(const pf_trace *tr, int c) {
   if (!tr) return NULL;
   switch (c) {
   case 0: return tr->time_s;

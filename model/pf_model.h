@@ -327,17 +327,21 @@ double pf_pressure_rate(const pf_params *p, double G, double V, double Pmu, doub
 
 /* ---------------------------------------------------------------- simulation */
 
-/* Output trace: one row per input sample. Pressures are gauge (relative to p_atm). */
+/* Output trace: one row per input sample. Pressures are gauge (relative to p_atm). The
+ * arrays are read-only to the caller: the simulation workspace owns them, and some columns
+ * (time, alpha1, l5, stroke, angles) are written once when a cache is filled and reused by
+ * later runs, so a write into them would corrupt those runs (copy a column to change it). */
 typedef struct pf_trace {
   size_t n;
-  double *time_s, *alpha1_rad, *F_N, *Fref_N, *e_N, *vref_V, *p1_Pa, *pmu_Pa, *Fmu_N,
+  const double *time_s, *alpha1_rad, *F_N, *Fref_N, *e_N, *vref_V, *p1_Pa, *pmu_Pa, *Fmu_N,
       *Fx_N, *l5_m, *stroke_m, *theta1_rad, *theta2_rad, *beta_rad;
 } pf_trace;
 
-/* Number of trace columns; their names in output order, and access by column index. */
+/* Number of trace columns; their names in output order, and access by column index (NULL
+ * for tr NULL or c outside [0, pf_trace_ncols())). */
 int pf_trace_ncols(void);
 const char *pf_trace_colname(int c);
-double *pf_trace_col(const pf_trace *tr, int c);
+const double *pf_trace_col(const pf_trace *tr, int c);
 
 /* Integration statistics of the last run. */
 typedef struct pf_sim_stats {

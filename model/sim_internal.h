@@ -98,6 +98,20 @@ typedef struct pf__slide_obs {
 } pf__slide_obs;
 typedef void (*pf__slide_fn)(const pf__slide_obs *o, void *user);
 
+/* The trace with writable columns: the same fields as the public pf_trace, whose arrays
+ * are const. Both are members of one union in pf_sim: a pointer to double and one to
+ * const double have the same representation and alignment (C11 6.2.5), so the layouts
+ * match (checked below). */
+typedef struct pf__trace_w {
+  size_t n;
+  double *time_s, *alpha1_rad, *F_N, *Fref_N, *e_N, *vref_V, *p1_Pa, *pmu_Pa, *Fmu_N,
+      *Fx_N, *l5_m, *stroke_m, *theta1_rad, *theta2_rad, *beta_rad;
+} pf__trace_w;
+_Static_assert(sizeof(pf__trace_w) == sizeof(pf_trace) &&
+                   offsetof(pf__trace_w, beta_rad) == offsetof(pf_trace, beta_rad) &&
+                   offsetof(pf__trace_w, time_s) == offsetof(pf_trace, time_s),
+               "pf__trace_w and pf_trace differ in layout");
+
 struct pf_sim {
   size_t nmax, n;
   double *t, *a1, *vref; /* input (copies) */
@@ -119,7 +133,10 @@ struct pf_sim {
   double *buf;                      /* trace storage; the columns that depend on the input
                                        and the parameters only (time, alpha1, l5, stroke,
                                        angles) are written when a cache is filled */
-  pf_trace tr;
+  union {
+    pf__trace_w tr; /* the simulation writes through this view */
+    pf_trace pub;   /* and pf_sim_trace hands out this read-only one */
+  };
   pf_sim_stats st;
   /* forward sensitivities (np = 0: off) */
   int np;

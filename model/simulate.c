@@ -587,7 +587,7 @@ void pf_sim_set_cancel(pf_sim *s, pf_sim_cancel_fn cancel, void *user) {
   s->cancel_user = user;
 }
 
-const pf_trace *pf_sim_trace(const pf_sim *s) { return s ? &s->tr : NULL; }
+const pf_trace *pf_sim_trace(const pf_sim *s) { return s ? &s->pub : NULL; }
 const pf_sim_stats *pf_sim_get_stats(const pf_sim *s) { return s ? &s->st : NULL; }
 
 /* After the geometry cache was filled for the linkage s->geo_key: how the right-hand side
@@ -595,7 +595,7 @@ const pf_sim_stats *pf_sim_get_stats(const pf_sim *s) { return s ? &s->st : NULL
  * alpha1, l5, angles; written here once, not per run), the first sample outside the
  * working range (part of the key), and the output cache, which depends on it, is stale. */
 static void geo_segments(pf_sim *s) {
-  pf_trace *tr = &s->tr;
+  pf__trace_w *tr = &s->tr;
   const double lo = s->geo_key.alpha_min - 1e-12, hi = s->geo_key.alpha_max + 1e-12;
   s->geo_outside = s->n;
   for (size_t i = 0; i < s->n; i++) {
@@ -755,7 +755,7 @@ static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, con
   if (!pf__muscle_in_domain(&c->m->p, o->l)) return domain_err(c, s->t[k], s->a1[k], o->l);
   alg_pt A;
   alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
-  pf_trace *tr = &s->tr;
+  pf__trace_w *tr = &s->tr;
   tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
   tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = A.pg;
   tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;

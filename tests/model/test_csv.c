@@ -238,14 +238,22 @@ static void test_meta_and_nul(void) {
   CHECK_STR_CONTAINS(err.msg, "file name longer than");
 }
 
+/* The public trace is read-only (its cached columns are reused by later runs): a write
+ * through pf_sim_trace's view or pf_trace_col does not compile. */
+#define PF_IS_CONST_COLUMN(x) _Generic((x), const double *: 1, default: 0)
+_Static_assert(PF_IS_CONST_COLUMN(((pf_trace *)0)->time_s) && PF_IS_CONST_COLUMN(((pf_trace *)0)->F_N) &&
+                   PF_IS_CONST_COLUMN(((pf_trace *)0)->l5_m) && PF_IS_CONST_COLUMN(((pf_trace *)0)->beta_rad) &&
+                   PF_IS_CONST_COLUMN(pf_trace_col((const pf_trace *)0, 0)),
+               "pf_trace columns must be const double *");
+
 /* Points the 15 columns of tr at base[c * n], c = 0..14 (n samples each). */
 static void bind_trace(pf_trace *tr, double *base, size_t n) {
   memset(tr, 0, sizeof *tr);
   tr->n = n;
   for (int c = 0; c < 15; c++) {
-    double **col[15] = {&tr->time_s, &tr->alpha1_rad, &tr->F_N,   &tr->Fref_N,     &tr->e_N,
-                        &tr->vref_V, &tr->p1_Pa,      &tr->pmu_Pa, &tr->Fmu_N,     &tr->Fx_N,
-                        &tr->l5_m,   &tr->stroke_m,   &tr->theta1_rad, &tr->theta2_rad, &tr->beta_rad};
+    const double **col[15] = {&tr->time_s, &tr->alpha1_rad, &tr->F_N,   &tr->Fref_N,     &tr->e_N,
+                              &tr->vref_V, &tr->p1_Pa,      &tr->pmu_Pa, &tr->Fmu_N,     &tr->Fx_N,
+                              &tr->l5_m,   &tr->stroke_m,   &tr->theta1_rad, &tr->theta2_rad, &tr->beta_rad};
     *col[c] = base + (size_t)c * n;
   }
 }
