@@ -19,6 +19,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #define NY 5 /* state: p1, q1, P_mu, z_I, z_D */
 /* Switching functions of the right-hand side's kinks (pf__plant and pf__rhs fill g; a kink lies
@@ -55,6 +56,32 @@ typedef struct pf_samp {
   double Fs;        /* spring force k_m C_att + F_m0, N */
   double l;         /* muscle length, m (the outputs check its domain) */
 } pf_samp;
+
+/* Per-segment time cubic (the hot path of the right-hand side): a1 and the cached
+ * kinematics kF, kW1, l5 on input segment [t_i, t_i+1] as cubics in dx = t - t_i,
+ * v = q[0] + dx (q[1] + dx (q[2] + dx q[3])) with q[j][0..3] for (a1, kF, kW1, l5).
+ * The a1 column is the input interpolant's own polynomial (the same numbers as
+ * pf__input_a1); kF, kW1, l5 are the cubic Hermite in t of the composite
+ * f(a1(t)), from the cached values and a1-derivatives at the two samples and the
+ * interpolant's slopes there. ok (pf_sim.tseg_ok, apart: a power-of-two stride) = 1 when that cubic agrees with the a1-Hermite of pf_geo
+ * (the interpolant it replaces) to PF_TSEG_REL of each quantity's largest magnitude at
+ * three interior points; else (a wide segment, a sharp bend of a1(t), no derivatives)
+ * the right-hand side takes the a1 path as before. Functions of the input, the linkage
+ * (through pf_geo) and input.interp: keyed on pf_params.input with a valid geometry. */
+typedef struct pf_tseg {
+  double q[4][4];
+} pf_tseg;
+#define PF_TSEG_REL 1e-12
+
+/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
+ * each lane does the scalar operations in the same order, so the results are the same. */
+typedef double v2d __attribute__((vector_size(16)));
+typedef long long v2i __attribute__((vector_size(16)));
+static inline v2d v2_ld(const double *p) {
+  v2d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
 
 /* Largest a1 change across one input segment for which the RHS kinematics are taken
  * from the cubic Hermite interpolant of the cached sample values instead of the closed
@@ -98,11 +125,26 @@ typedef struct pf__slide_obs {
 } pf__slide_obs;
 typedef void (*pf__slide_fn)(const pf__slide_obs *o, void *user);
 
+/* The trace with writable columns: the same fields as the public pf_trace, whose arrays
+ * are const. Both are members of one union in pf_sim: a pointer to double and one to
+ * const double have the same representation and alignment (C11 6.2.5), so the layouts
+ * match (checked below). */
+typedef struct pf__trace_w {
+  size_t n;
+  double *time_s, *alpha1_rad, *F_N, *Fref_N, *e_N, *vref_V, *p1_Pa, *pmu_Pa, *Fmu_N,
+      *Fx_N, *l5_m, *stroke_m, *theta1_rad, *theta2_rad, *beta_rad;
+} pf__trace_w;
+_Static_assert(sizeof(pf__trace_w) == sizeof(pf_trace) &&
+                   offsetof(pf__trace_w, beta_rad) == offsetof(pf_trace, beta_rad) &&
+                   offsetof(pf__trace_w, time_s) == offsetof(pf_trace, time_s),
+               "pf__trace_w and pf_trace differ in layout");
+
 struct pf_sim {
   size_t nmax, n;
   double *t, *a1, *vref; /* input (copies) */
   int has_vref;
   double *ca, *cb, *cc; /* Steffen coefficients per segment (d = a1[i]) */
+  double t0, tn;        /* t[0] and t[n - 1] (the clamps of the hot path) */
   size_t *turn, nturn;  /* the input's turns (simulate.c input_turns), ascending */
   size_t seg;           /* cached segment index for the interpolant */
   pf_geo *geo;          /* per-sample geometry */
@@ -112,6 +154,11 @@ struct pf_sim {
   double geo_kF_max, geo_l5_lo, geo_l5_hi; /* max |kF| and the l5 range over the samples */
   double geo_alo, geo_ahi;          /* the assemblable a1 range of the cached linkage, rad */
   size_t geo_outside;               /* first sample outside [alpha_min, alpha_max], n if none */
+  pf_tseg *tseg;                    /* per-segment time cubics (n - 1 entries) */
+  unsigned char *tseg_ok;           /* and whether each is used */
+  int tseg_valid;                   /* 0 after any change of the geometry cache */
+  struct pf_input_params tseg_key;  /* its key */
+  int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
   pf_samp *samp;                    /* per-sample output cache */
   int samp_valid;                   /* 0 after any change of the geometry cache */
   struct pf_muscle_params samp_km;  /* its key */
@@ -119,7 +166,10 @@ struct pf_sim {
   double *buf;                      /* trace storage; the columns that depend on the input
                                        and the parameters only (time, alpha1, l5, stroke,
                                        angles) are written when a cache is filled */
-  pf_trace tr;
+  union {
+    pf__trace_w tr; /* the simulation writes through this view */
+    pf_trace pub;   /* and pf_sim_trace hands out this read-only one */
+  };
   pf_sim_stats st;
   /* forward sensitivities (np = 0: off) */
   int np;
@@ -231,20 +281,24 @@ static inline size_t pf__find_seg(pf_sim *s, double t) {
   const double *T = s->t;
   const size_t last = s->n - 2; /* the last segment (n >= 2) */
   size_t i = s->seg;
-  while (i < last && t > T[i + 1]) i++;
-  while (i > 0 && t < T[i]) i--;
+  if (t >= T[i]) /* the common case: the same or a later segment */
+    while (i < last && t > T[i + 1]) i++;
+  else
+    while (i > 0 && t < T[i]) i--;
   s->seg = i;
   return i;
 }
 
-/* a1(t) and da1/dt; t is clamped to the sampled interval (never extrapolate; written so
- * that each clamp is one max or min instruction, a NaN t stays NaN). */
-static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate) {
-  const double t0 = s->t[0], tn = s->t[s->n - 1];
+/* t clamped to the sampled interval (never extrapolate; written so that each clamp is one
+ * max or min instruction, a NaN t stays NaN). */
+static inline double pf__input_clamp(const pf_sim *s, double t) {
+  const double t0 = s->t0, tn = s->tn;
   t = t < t0 ? t0 : t;
-  t = t > tn ? tn : t;
-  const size_t i = pf__find_seg(s, t);
-  const double dx = t - s->t[i];
+  return t > tn ? tn : t;
+}
+
+/* a1 and da1/dt at dx = t - t_i on segment i. */
+static inline double pf__input_a1_seg(const pf_sim *s, int interp, size_t i, double dx, double *rate) {
   if (interp == PF_INTERP_LINEAR) {
     const double sl = (s->a1[i + 1] - s->a1[i]) / (s->t[i + 1] - s->t[i]);
     if (rate) *rate = sl;
@@ -253,6 +307,13 @@ static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate)
   const double a = s->ca[i], b = s->cb[i], c = s->cc[i];
   if (rate) *rate = c + dx * (2 * b + 3 * a * dx);
   return s->a1[i] + dx * (c + dx * (b + dx * a));
+}
+
+/* a1(t) and da1/dt, t clamped to the sampled interval. */
+static inline double pf__input_a1(pf_sim *s, int interp, double t, double *rate) {
+  t = pf__input_clamp(s, t);
+  const size_t i = pf__find_seg(s, t);
+  return pf__input_a1_seg(s, interp, i, t - s->t[i], rate);
 }
 
 static inline double pf__input_vref(pf_sim *s, double t) {
