@@ -18,6 +18,13 @@ if(TARGET bench_identify)
   target_link_libraries(bench_identify PRIVATE PkgConfig::GSL)
 endif()
 
+# coverage_identify: the identification's stress harness (docs/identify.md, stress study);
+# it shares the rig-like recording generator of the identify tests. Not a CTest test.
+if(TARGET pf_identify)
+  add_executable(coverage_identify coverage_identify.c)
+  target_link_libraries(coverage_identify PRIVATE pf_identify pf_model PkgConfig::GSL m)
+endif()
+
 # sweep_accuracy: the wide accuracy sweep of docs/model.md section 13 (minutes; not a test).
 add_executable(sweep_accuracy ${CMAKE_CURRENT_SOURCE_DIR}/sweep_accuracy.c)
 target_link_libraries(sweep_accuracy PRIVATE pf_model)
