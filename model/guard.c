@@ -233,7 +233,7 @@ static double slowest_decay(const double *J) {
 /* The state at trace sample k as far as the Jacobian needs it (see the file comment). */
 static void state_at(const pf_model *m, const pf_sim *s, size_t k, double *y) {
   const pf_params *p = &m->p;
-  const pf_trace *tr = &s->tr;
+  const pf_trace *tr = &s->pub;
   const double e = tr->e_N[k], v = tr->vref_V[k], Kp = p->controller.Kp;
   const double lo = p->valve.V_min, hi = p->valve.V_max;
   /* the command to reproduce: V_ref inside the range, else 1 V beyond the limit it is at */
