@@ -37,6 +37,7 @@
  */
 #include "plant_rhs.h"
 
+#include <complex.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -44,10 +45,11 @@
 /* Samples of the trace at which the closed loop is linearised (evenly spread). */
 #define PF_GUARD_POINTS 8
 /* Refinement starts where the prediction exceeds this fraction of the target: the
- * prediction is an order-of-magnitude estimate (on the wide sweep the actual error of
- * runs it flags is 0.003-4 times the prediction), and a linear-interpolant P loop at
- * 0.99 of the target missed it by 1.5x. */
-#define PF_GUARD_MARGIN 0.5
+ * prediction is an order-of-magnitude estimate (on the wide sweep the actual error is
+ * 0.004-2 times the prediction for nine runs in ten), and the lowest prediction of a run
+ * that missed the target was 0.37 of it (a P loop on a linear interpolant); the reference
+ * inputs predict 0.02-0.03 of it. */
+#define PF_GUARD_MARGIN 0.25
 /* Refinement: each refined run divides rtol and atol by this factor, at most this many
  * times, and never below PF_GUARD_TOL_MIN (steps of ~45 ulp of t underflow there). */
 #define PF_GUARD_FACTOR 100.0
@@ -207,27 +209,88 @@ static int hqr(double *a, int n, double *wr, double *wi) {
 }
 #undef A_
 
-/* The slowest decay rate (min over the eigenvalues of -Re lambda, 1/s) of the Jacobian J
- * (NY x NY, row-major) restricted to the states that act on another state: a state whose
- * column is zero off the diagonal (z_I without an integral term or while frozen, z_D
- * without a derivative term) never reaches F. NAN if the iteration failed. */
-static double slowest_decay(const double *J) {
-  int keep[NY], n = 0;
+/* The modes of the Jacobian J (NY x NY, row-major) restricted to the states that act on
+ * another state (a state whose column is zero off the diagonal, z_I without an integral
+ * term or while frozen, z_D without a derivative term, never reaches F): their indices
+ * into keep[*n], the eigenvalues into wr + i wi. Returns the slowest decay rate, min of
+ * -Re lambda (1/s; INFINITY with no state kept), or NAN if the iteration failed. */
+static double modes(const double *J, int *keep, int *n, double *wr, double *wi) {
+  *n = 0;
   for (int j = 0; j < NY; j++) {
     int acts = 0;
     for (int i = 0; i < NY; i++) acts |= i != j && J[i * NY + j] != 0.0;
-    if (acts) keep[n++] = j;
+    if (acts) keep[(*n)++] = j;
   }
-  if (n == 0) return INFINITY;
-  double a[NY * NY], wr[NY], wi[NY];
-  for (int i = 0; i < n; i++)
-    for (int j = 0; j < n; j++) a[i * n + j] = J[keep[i] * NY + keep[j]];
-  balance(a, n);
-  hessenberg(a, n);
-  if (hqr(a, n, wr, wi) != 0) return NAN;
+  if (*n == 0) return INFINITY;
+  const int nk = *n;
+  double a[NY * NY];
+  for (int i = 0; i < nk; i++)
+    for (int j = 0; j < nk; j++) a[i * nk + j] = J[keep[i] * NY + keep[j]];
+  balance(a, nk);
+  hessenberg(a, nk);
+  if (hqr(a, nk, wr, wi) != 0) return NAN;
   double sig = INFINITY;
-  for (int i = 0; i < n; i++) sig = fmin(sig, -wr[i]);
+  for (int i = 0; i < nk; i++) sig = fmin(sig, -wr[i]);
   return sig;
+}
+
+/* How long (s) the loop keeps a local error of the solver, as seen in F: the largest gain
+ * |dF(i w) / (rate of error injected)| over the frequencies w = 0 and |Im lambda| of the
+ * modes, for an error worth 1 N of F injected into p1 or P_mu (the pressures whose
+ * errors the loop carries; q1's error reaches F only through p1, and z_I and z_D are
+ * smooth integrals). For a single mode of decay rate sigma that is 1/sigma; a lightly
+ * damped pair peaks at its frequency, while the slow mode of an integral term is hardly
+ * excited by pressure errors (the loop rejects them at low frequency): with q1 or z_I as
+ * channels, or with the slowest decay alone, the guard refined 20-30 % more of the
+ * sweep's runs and nearly every PI run of a sensitivity study, most of them needlessly. */
+static double error_memory(const double *J, const int *keep, int n, const double *wi) {
+  int at[NY]; /* the position of each state in keep, -1 if dropped */
+  for (int i = 0; i < NY; i++) at[i] = -1;
+  for (int i = 0; i < n; i++) at[keep[i]] = i;
+  if (at[2] < 0) return 0.0;
+  double mem = 0.0;
+  for (int f = -1; f < n; f++) {
+    const double w = f < 0 ? 0.0 : fabs(wi[f]);
+    if (f >= 0 && w == 0.0) continue;
+    /* LU of (i w I - J) on the kept states, partial pivoting */
+    double complex M[NY][NY];
+    int piv[NY];
+    for (int i = 0; i < n; i++)
+      for (int j = 0; j < n; j++) M[i][j] = (i == j ? I * w : 0.0) - J[keep[i] * NY + keep[j]];
+    int singular = 0;
+    for (int k = 0; k < n && !singular; k++) {
+      int p = k;
+      for (int i = k + 1; i < n; i++)
+        if (cabs(M[i][k]) > cabs(M[p][k])) p = i;
+      piv[k] = p;
+      if (p != k)
+        for (int j = 0; j < n; j++) { const double complex t = M[k][j]; M[k][j] = M[p][j]; M[p][j] = t; }
+      if (cabs(M[k][k]) == 0.0) { singular = 1; break; }
+      for (int i = k + 1; i < n; i++) {
+        const double complex l = M[i][k] / M[k][k];
+        M[i][k] = l;
+        for (int j = k + 1; j < n; j++) M[i][j] -= l * M[k][j];
+      }
+    }
+    if (singular) return INFINITY;
+    static const int chan[2] = {0, 2}; /* p1, P_mu */
+    for (int c = 0; c < 2; c++) {
+      if (at[chan[c]] < 0) continue;
+      double complex x[NY] = {0};
+      x[at[chan[c]]] = 1.0;
+      for (int k = 0; k < n; k++) { /* the row exchanges (whole rows were swapped) */
+        const double complex t = x[piv[k]]; x[piv[k]] = x[k]; x[k] = t;
+      }
+      for (int k = 0; k < n; k++)
+        for (int i = k + 1; i < n; i++) x[i] -= M[i][k] * x[k];
+      for (int k = n - 1; k >= 0; k--) {
+        for (int j = k + 1; j < n; j++) x[k] -= M[k][j] * x[j];
+        x[k] /= M[k][k];
+      }
+      mem = fmax(mem, cabs(x[at[2]])); /* F = cF dP_mu, the error worth 1 N: 1 / cF */
+    }
+  }
+  return mem;
 }
 
 /* The state at trace sample k as far as the Jacobian needs it (see the file comment). */
@@ -253,14 +316,18 @@ static void state_at(const pf_model *m, const pf_sim *s, size_t k, double *y) {
     y[4] = e - p->controller.Tf * (u - Kp * e) / p->controller.Kd;
 }
 
-/* The slowest decay rate over PF_GUARD_POINTS samples of the trace s just computed with
- * m, 1/s (INFINITY: nothing reaches F; NAN: not available). */
-static double trace_decay(const pf_model *m, pf_sim *s) {
-  ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0, 0};
-  double sig = INFINITY;
+/* Over PF_GUARD_POINTS samples of the trace s just computed with m: the slowest decay
+ * rate of the linearised loop (1/s, into *sig: INFINITY if nothing reaches F, NAN if not
+ * available) and the longest error memory (s, the return value; see error_memory). */
+static double trace_memory(const pf_model *m, pf_sim *s, double *sig) {
+  const pf_params *p = &m->p;
+  ctx c = {m, s, isnan(p->object.alpha_contact) ? s->a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
+  double mem = 0.0;
+  *sig = INFINITY;
   for (int j = 0; j < PF_GUARD_POINTS; j++) {
     const size_t k = (size_t)((j + 0.5) * (double)s->n / PF_GUARD_POINTS);
-    double y[NY], f[NY], J[NY * NY];
+    double y[NY], f[NY], J[NY * NY], wr[NY], wi[NY];
+    int keep[NY], nk;
     state_at(m, s, k, y);
     s->seg = k < s->n - 1 ? k : s->n - 2;
     lin L;
@@ -273,20 +340,21 @@ static double trace_decay(const pf_model *m, pf_sim *s) {
       pf__tangent(&c, &L, SP_NONE, NULL, dir, col, NULL);
       for (int i = 0; i < NY; i++) J[i * NY + q] = col[i];
     }
-    const double d = slowest_decay(J);
-    if (isnan(d)) return NAN;
-    sig = fmin(sig, d);
+    const double d = modes(J, keep, &nk, wr, wi);
+    if (isnan(d)) { *sig = NAN; return INFINITY; }
+    *sig = fmin(*sig, d);
+    mem = fmax(mem, d > 0.0 ? error_memory(J, keep, nk, wi) : INFINITY);
   }
-  return sig;
+  return mem;
 }
 
-/* The error the guard predicts for the run in s (N): atol newtons per step, kept for
- * min(T, 1/sigma) of the run's mean step. */
-static double predicted_error(const pf_model *m, const pf_sim *s, double sig) {
+/* The error the guard predicts for the run in s (N): atol newtons per mean step of the
+ * run, kept for the error memory mem (s), at most the run's length (a mode that does not
+ * decay keeps every error). */
+static double predicted_error(const pf_model *m, const pf_sim *s, double mem) {
   const double T = s->t[s->n - 1] - s->t[0];
   const double h = T / (double)(s->st.steps > 0 ? s->st.steps : 1);
-  const double keep = isnan(sig) ? T : sig > 1.0 / T ? 1.0 / sig : T;
-  return m->p.solver.atol * keep / h;
+  return m->p.solver.atol * (mem < T ? mem : T) / h;
 }
 
 static double max_change(const double *a, const double *b, size_t n) {
@@ -358,8 +426,8 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   pf_status st = pf__sim_run(m, s, err);
   if (st != PF_OK) return st;
   pf_sim_stats g = s->st;
-  g.guard_decay_per_s = trace_decay(m, s);
-  g.guard_predicted_N = predicted_error(m, s, g.guard_decay_per_s);
+  const double mem = trace_memory(m, s, &g.guard_decay_per_s);
+  g.guard_predicted_N = predicted_error(m, s, mem);
   g.guard_rtol = m->p.solver.rtol;
   if (g.guard_predicted_N > PF_GUARD_MARGIN * PF_GUARD_TARGET_ATOL * m->p.solver.atol) {
     g.guard = PF_GUARD_RISK | PF_GUARD_SLOW;
