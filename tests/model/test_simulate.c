@@ -3,11 +3,12 @@
  * GSL's Steffen spline (slopes and end slopes included); the integrator converges
  * (F at rtol 1e-6 within 1e-4 N of F at rtol 1e-11 on both reference inputs); the cached
  * Hermite kinematics agree with the closed form; open-loop replay of the controller's own
- * V_ref reproduces the closed loop; two threads give bit-identical traces; failures name
+ * V_ref reproduces the closed loop; the right-hand side's time cubics are used on smooth
+ * segments and not where a1(t) bends sharply, and agree with the closed form; two threads give bit-identical traces; failures name
  * the time and the quantity (unassemblable a1, muscle length, step budget).
  */
 #include "pf_model.h"
-#include "model_internal.h" /* test hooks: pf_flow, pf_sim_set_exact_kinematics */
+#include "sim_internal.h" /* test hooks: pf_sim_set_exact_kinematics, pf__sim_rhs, pf_sim.tseg_ok */
 #include "pf_math.h"
 #include "../pf_test.h"
 
@@ -151,6 +152,43 @@ static void test_hermite_and_replay(const pf_params *base) {
   pf_model_destroy(m);
 }
 
+/* The time cubics of the right-hand side (pf_tseg): a rest, a 0.02 rad step over one
+ * 10 ms segment (Steffen's slopes are 0 at both of its ends, so a1(t) bends sharply:
+ * a cubic in t of kF(a1(t)) through the end values and slopes is off by about
+ * kF'' da^2 / 8 there), a rest, then a slow ramp. The bent segment must take the
+ * a1-Hermite (its right-hand side then agrees with the closed form to the Hermite's
+ * da^4 error, 1e-8 relative here), the ramp the cubic (1e-12); a rest is a constant. */
+static void test_time_cubic(const pf_params *base) {
+  enum { NS = 9 };
+  double t[NS], a[NS];
+  for (int i = 0; i < NS; i++) {
+    t[i] = 0.01 * i;
+    a[i] = i < 3 ? 0.5 : (i < 5 ? 0.519 : 0.519 + 0.002 * (i - 4));
+  }
+  pf_error err;
+  pf_model *m = pf_model_create(base, &err);
+  pf_sim *s = pf_sim_create(NS, &err);
+  CHECK(m && s && pf_sim_set_input(s, NS, t, a, NULL, &err) == PF_OK);
+  const double y[5] = {2e4, 1e5, base->environment.p_atm + 3e4, 0.0, 0.1};
+  const double tm[3] = {0.025, 0.065, 0.015}; /* bent, ramp, rest */
+  for (int k = 0; k < 3; k++) {
+    double f[5], fx[5];
+    pf_sim_set_exact_kinematics(s, 0);
+    CHECK(pf__sim_rhs(m, s, tm[k], y, f, NULL, NULL, &err) == PF_OK);
+    const size_t seg = (size_t)(tm[k] / 0.01);
+    CHECK(s->tseg_use && s->tseg_ok[seg] == (k != 0));
+    pf_sim_set_exact_kinematics(s, 1);
+    CHECK(pf__sim_rhs(m, s, tm[k], y, fx, NULL, NULL, &err) == PF_OK);
+    double d = 0.0;
+    for (int i = 0; i < 5; i++) d = fmax(d, fabs(f[i] - fx[i]) / fmax(1.0, fabs(fx[i])));
+    printf("time cubic, %s segment: used %d, rhs vs closed form %.3g (relative)\n",
+           k == 0 ? "bent" : (k == 1 ? "ramp" : "rest"), s->tseg_ok[seg], d);
+    CHECK(d < (k == 0 ? 1e-6 : 1e-10)); /* the bent segment's a1-Hermite: 1e-8; its cubic in t: 6e-5 */
+  }
+  pf_sim_destroy(s);
+  pf_model_destroy(m);
+}
+
 /* muscle.volume_change = on: the -P dV/dt / V term changes F a little, not wildly */
 static void test_volume_change_and_tendon(const pf_params *base) {
   const pf_params p = *base;
@@ -251,6 +289,7 @@ int main(void) {
   test_steffen();
   test_convergence(&p);
   test_hermite_and_replay(&p);
+  test_time_cubic(&p);
   test_volume_change_and_tendon(&p);
   test_threads(&p);
   test_failures(&p);
