@@ -161,6 +161,7 @@ struct pf_sim {
   int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
   pf_samp *samp;                    /* per-sample output cache */
   int samp_valid;                   /* 0 after any change of the geometry cache */
+  size_t samp_bad;                  /* the first sample whose muscle length is outside (0, h), n if none */
   struct pf_muscle_params samp_km;  /* its key */
   struct pf_spring_params samp_ks;
   double *buf;                      /* trace storage; the columns that depend on the input

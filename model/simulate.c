@@ -257,7 +257,7 @@ static inline __attribute__((always_inline)) void hermite_state(double th, const
  * band of zero has no side: an input that rests exactly on the contact angle, or a step
  * that already ends at a kink, needs no retry. Bands: N, rad, V, V (h0, h1 in V/s while
  * sliding), Pa, Pa, ratio. */
-static double kink_fraction(const double *g0, const double *g1) {
+static inline __attribute__((always_inline)) double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
   /* most steps change no sign: one branch-free test of the products, in pairs */
   v2d pm = {0.0, 0.0};
@@ -786,6 +786,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
   if (s->samp_valid && memcmp(&s->samp_km, &p->muscle, sizeof s->samp_km) == 0 &&
       memcmp(&s->samp_ks, &p->spring, sizeof s->samp_ks) == 0)
     return;
+  s->samp_bad = s->n;
   for (size_t i = 0; i < s->n; i++) {
     const pf_geo *g = &s->geo[i];
     pf_samp *o = &s->samp[i];
@@ -796,6 +797,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
     } else
       o->Fmu0 = o->dFmu = o->Fs = NAN;
     o->l = q.l;
+    if (s->samp_bad == s->n && !pf__muscle_in_domain(p, q.l)) s->samp_bad = i;
     s->tr.stroke_m[i] = q.C_att;
   }
   memcpy(&s->samp_km, &p->muscle, sizeof s->samp_km);
@@ -808,7 +810,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
 static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, const double *y) {
   pf_sim *s = c->s;
   const pf_samp *o = &s->samp[k];
-  if (!pf__muscle_in_domain(&c->m->p, o->l)) return domain_err(c, s->t[k], s->a1[k], o->l);
+  if (k == s->samp_bad) return domain_err(c, s->t[k], s->a1[k], o->l); /* the samples come in order */
   alg_pt A;
   alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
   pf__trace_w *tr = &s->tr;
