@@ -61,13 +61,14 @@ typedef struct pf_samp {
  * kinematics kF, kW1, l5 on input segment [t_i, t_i+1] as cubics in dx = t - t_i,
  * v = q[0] + dx (q[1] + dx (q[2] + dx q[3])) with q[j][0..3] for (a1, kF, kW1, l5).
  * The a1 column is the input interpolant's own polynomial (the same numbers as
- * pf__input_a1); kF, kW1, l5 are the cubic Hermite in t of the composite
- * f(a1(t)), from the cached values and a1-derivatives at the two samples and the
- * interpolant's slopes there. ok (pf_sim.tseg_ok, apart: a power-of-two stride) = 1 when that cubic agrees with the a1-Hermite of pf_geo
- * (the interpolant it replaces) to PF_TSEG_REL of each quantity's largest magnitude at
- * three interior points; else (a wide segment, a sharp bend of a1(t), no derivatives)
- * the right-hand side takes the a1 path as before. Functions of the input, the linkage
- * (through pf_geo) and input.interp: keyed on pf_params.input with a valid geometry. */
+ * pf__input_a1); kF, kW1, l5 are the cubic Hermite in t of the composite f(a1(t)),
+ * from the cached values and a1-derivatives at the two samples and the interpolant's
+ * slopes there. Its flag (pf_sim.tseg_ok, kept apart for a power-of-two stride) is 1
+ * when that cubic agrees with the a1-Hermite of pf_geo (the interpolant it replaces) to
+ * PF_TSEG_REL of each quantity's largest magnitude over the input at the segment's
+ * midpoint; else (a wide segment, a sharp bend of a1(t), no derivatives) the
+ * right-hand side takes the a1 path. Functions of the input, the linkage (through
+ * pf_geo) and input.interp: keyed on pf_params.input with a valid geometry. */
 typedef struct pf_tseg {
   double q[4][4];
 } pf_tseg;

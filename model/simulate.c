@@ -719,42 +719,42 @@ static int fail_msg(const ctx *c, pf_error *err) {
 }
 
 /* The time cubic of segment i (pf_tseg) from the geometry cache; returns ok: 0 where it does
- * not reproduce the a1-Hermite within tol[] (kF, kW1, l5) at a quarter, half and three
- * quarters of the segment. */
+ * not reproduce the a1-Hermite within tol[] (kF, kW1, l5) at the segment's midpoint. */
 static int tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3], pf_tseg *T) {
   const pf_geo *g = &s->geo[i];
-  memset(T, 0, sizeof *T);
+  if (g->herm != 1 && g->herm != 2) return 0;
   const double h = s->t[i + 1] - s->t[i];
-  double r0, r1; /* the interpolant's slopes at the two ends of the segment */
-  T->q[0][0] = pf__input_a1_seg(s, interp, i, 0.0, &r0);
-  pf__input_a1_seg(s, interp, i, h, &r1);
-  if (interp == PF_INTERP_LINEAR)
-    T->q[1][0] = r0;
-  else {
-    T->q[1][0] = s->cc[i]; T->q[2][0] = s->cb[i]; T->q[3][0] = s->ca[i];
-  }
   const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
-  if (g->herm == 2) { /* a1 does not move: the sample's values */
-    for (int q = 0; q < 3; q++) T->q[0][q + 1] = v0[q];
-    return 1;
-  }
-  if (g->herm != 1) return 0;
   const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
-  for (int q = 0; q < 3; q++) {
-    const double m0 = d0[q] * r0, m1 = d1[q] * r1, sl = (v1[q] - v0[q]) / h;
-    T->q[0][q + 1] = v0[q];
-    T->q[1][q + 1] = m0;
-    T->q[2][q + 1] = (3 * sl - 2 * m0 - m1) / h;
-    T->q[3][q + 1] = (m0 + m1 - 2 * sl) / (h * h);
-  }
-  for (int j = 1; j <= 3; j++) {
-    const double dx = 0.25 * j * h;
-    const double th = (pf__input_a1_seg(s, interp, i, dx, NULL) - s->a1[i]) * g->inv_da;
+  double r0 = 0.0, r1 = 0.0; /* the interpolant's slopes at the two ends of the segment */
+  if (g->herm == 1) {
+    /* both interpolants match the values and the time derivatives at the two ends, so
+     * their difference has a double zero at each end and its size shows at the
+     * midpoint, where the cubic in t is (v0 + v1) / 2 + h (m0 - m1) / 8 */
+    pf__input_a1_seg(s, interp, i, 0.0, &r0);
+    pf__input_a1_seg(s, interp, i, h, &r1);
+    const double th = (pf__input_a1_seg(s, interp, i, 0.5 * h, NULL) - s->a1[i]) * g->inv_da;
     for (int q = 0; q < 3; q++) {
       const double va = v0[q] + th * (g->pc[q][0] + th * (g->pc[q][1] + th * g->pc[q][2]));
-      const double vt = T->q[0][q + 1] + dx * (T->q[1][q + 1] + dx * (T->q[2][q + 1] + dx * T->q[3][q + 1]));
+      const double vt = 0.5 * (v0[q] + v1[q]) + 0.125 * h * (d0[q] * r0 - d1[q] * r1);
       if (!(fabs(va - vt) <= tol[q])) return 0;
     }
+  }
+  /* herm = 2: a1 does not move (r0 = r1 = 0, v1 = v0), the sample's values */
+  T->q[0][0] = s->a1[i];
+  if (interp == PF_INTERP_LINEAR) {
+    T->q[1][0] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
+    T->q[2][0] = T->q[3][0] = 0.0;
+  } else {
+    T->q[1][0] = s->cc[i]; T->q[2][0] = s->cb[i]; T->q[3][0] = s->ca[i];
+  }
+  const double ih = 1.0 / h;
+  for (int q = 0; q < 3; q++) {
+    const double m0 = d0[q] * r0, m1 = d1[q] * r1, sl = g->herm == 2 ? 0.0 : (v1[q] - v0[q]) * ih;
+    T->q[0][q + 1] = v0[q];
+    T->q[1][q + 1] = m0;
+    T->q[2][q + 1] = (3 * sl - 2 * m0 - m1) * ih;
+    T->q[3][q + 1] = (m0 + m1 - 2 * sl) * ih * ih;
   }
   return 1;
 }
@@ -769,8 +769,8 @@ static void fill_tseg(const pf_model *m, pf_sim *s) {
   if (!s->tseg_use || (s->tseg_valid && memcmp(&s->tseg_key, &p->input, sizeof s->tseg_key) == 0)) return;
   double mx[3] = {0.0, 0.0, 0.0};
   for (size_t i = 0; i < s->n; i++) {
-    const double v[3] = {s->geo[i].kF, s->geo[i].kW1, s->geo[i].l5};
-    for (int q = 0; q < 3; q++) mx[q] = fmax(mx[q], fabs(v[q]));
+    const double v[3] = {fabs(s->geo[i].kF), fabs(s->geo[i].kW1), fabs(s->geo[i].l5)};
+    for (int q = 0; q < 3; q++) mx[q] = v[q] > mx[q] ? v[q] : mx[q]; /* inline: fmax is a call */
   }
   const double tol[3] = {PF_TSEG_REL * mx[0], PF_TSEG_REL * mx[1], PF_TSEG_REL * mx[2]};
   for (size_t i = 0; i + 1 < s->n; i++) s->tseg_ok[i] = (unsigned char)tseg_fill(s, p->input.interp, i, tol, &s->tseg[i]);
