@@ -139,6 +139,29 @@ int cli_sensitivity_demo(const cli_ctx *c, struct pf_report *r, int level, const
 #define CLI_GETOPT_SHORT ":"
 struct option;
 int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts);
+
+/* The option loop of every subcommand, around getopt_long (opterr off, optind reset by
+ * cli_getopt_init). The table has CLI_OPTS_QUIET_HELP or CLI_OPTS_QUIET_VERBOSE_HELP (its
+ * place in the table is the order an ambiguous abbreviation lists them) and ends with
+ * {0, 0, 0, 0}: -q/--quiet (c->quiet, and no progress line), -v/--verbose and -h/--help are handled here,
+ * with the short options of the ones the table has. cli_getopt_next returns the next
+ * option's val for the caller's switch (optarg set), or 0 when the options are done: then
+ * g->help = 1 after --help (the caller prints its help and succeeds; later arguments are
+ * not read) and g->rc = CLI_USAGE after a usage error it printed (cli_option_error, or an
+ * argument that is not an option: "unexpected argument 'X'"), else CLI_OK. */
+typedef struct cli_getopt {
+  cli_ctx *c;
+  int argc;
+  char **argv;
+  const struct option *opts;
+  char shorts[8]; /* ":qvh" or ":qh" */
+  int help, rc;
+} cli_getopt;
+void cli_getopt_init(cli_getopt *g, cli_ctx *c, int argc, char **argv, const struct option *opts);
+int cli_getopt_next(cli_getopt *g);
+#define CLI_OPTS_QUIET_HELP {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}
+#define CLI_OPTS_QUIET_VERBOSE_HELP                                                            \
+  {"quiet", no_argument, 0, 'q'}, {"verbose", no_argument, 0, 'v'}, {"help", no_argument, 0, 'h'}
 /* A single-valued option (a file, a directory, a fit list) given once: stores optarg in
  * *slot, or, when *slot is already set, returns the usage error "--NAME given twice
  * ('A' and 'B'); it takes one value" (NAME from opts by the option's value ch): the

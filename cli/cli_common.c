@@ -382,6 +382,44 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
   return cli_usage_error(c, "unknown option '%.*s'", len, arg);
 }
 
+void cli_getopt_init(cli_getopt *g, cli_ctx *c, int argc, char **argv, const struct option *opts) {
+  memset(g, 0, sizeof *g);
+  g->c = c;
+  g->argc = argc;
+  g->argv = argv;
+  g->opts = opts;
+  char *sh = g->shorts;
+  *sh++ = CLI_GETOPT_SHORT[0];
+  for (const struct option *o = opts; o->name; o++)
+    if ((o->val == 'q' && !strcmp(o->name, "quiet")) || (o->val == 'v' && !strcmp(o->name, "verbose")) ||
+        (o->val == 'h' && !strcmp(o->name, "help")))
+      *sh++ = (char)o->val;
+  *sh = '\0';
+  optind = 1;
+  opterr = 0;
+}
+
+int cli_getopt_next(cli_getopt *g) {
+  for (;;) {
+    const int ch = getopt_long(g->argc, g->argv, g->shorts, g->opts, NULL);
+    if (ch == -1) {
+      if (optind < g->argc) g->rc = cli_usage_error(g->c, "unexpected argument '%s'", g->argv[optind]);
+      return 0;
+    }
+    if (ch == ':' || ch == '?') {
+      g->rc = cli_option_error(g->c, ch, g->argc, g->argv, g->opts);
+      return 0;
+    }
+    if (!ch || !strchr(g->shorts + 1, ch)) return ch; /* the caller's option */
+    if (ch == 'h') {
+      g->help = 1;
+      return 0;
+    }
+    if (ch == 'q') g->c->quiet = 1, g->c->tty = 0;
+    else g->c->verbose = 1;
+  }
+}
+
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch) {
   const char *name = "?";
   for (const struct option *o = opts; o->name; o++)

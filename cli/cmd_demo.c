@@ -240,26 +240,20 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   cli_init(&c, "demo", outer);
   const char *out = NULL, *data = NULL; /* defaults out/ and datasets/ after the options */
   int quick = 0;
-  static const struct option opts[] = {{"out", required_argument, 0, 'o'},
-                                       {"data", required_argument, 0, 'd'},
-                                       {"quick", no_argument, 0, 'Q'},
-                                       {"quiet", no_argument, 0, 'q'},
-                                       {"help", no_argument, 0, 'h'},
-                                       {0, 0, 0, 0}};
-  int ch;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
+  static const struct option opts[] = {
+      {"out", required_argument, 0, 'o'},   {"data", required_argument, 0, 'd'},
+      {"quick", no_argument, 0, 'Q'},       CLI_OPTS_QUIET_HELP, {0, 0, 0, 0}};
+  cli_getopt g;
+  cli_getopt_init(&g, &c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'o': if (cli_once(&c, &out, opts, ch)) return CLI_USAGE; break;
     case 'd': if (cli_once(&c, &data, opts, ch)) return CLI_USAGE; break;
     case 'Q': quick = 1; break;
-    case 'q': c.quiet = 1; break;
-    case 'h': help(); return CLI_OK;
-    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
-  if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  if (g.help || g.rc) return g.rc;
   if (!out) out = "out";
   if (!data) data = "datasets";
   demo_run d;

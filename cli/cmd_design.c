@@ -211,16 +211,13 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
       {"verify", no_argument, 0, 'y'},            {"truth", required_argument, 0, 't'},
       {"sigma", required_argument, 0, 'g'},       {"seed", required_argument, 0, 'S'},
       {"threads", required_argument, 0, 'j'},     {"report", required_argument, 0, 'r'},
-      {"summary", required_argument, 0, 'u'},     {"quiet", no_argument, 0, 'q'},
-      {"verbose", no_argument, 0, 'v'},           {"help", no_argument, 0, 'h'},
-      {"columns", required_argument, 0, 'M'},     {"robust-cov", required_argument, 0, 'W'},
-      {0, 0, 0, 0}};
-  int ch;
+      {"summary", required_argument, 0, 'u'},     {"columns", required_argument, 0, 'M'},
+      {"robust-cov", required_argument, 0, 'W'},  CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
   long iv = 0;
   double lo = 0, hi = 0;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+  cli_getopt g;
+  cli_getopt_init(&g, c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(c, &a->sets, optarg)) return CLI_USAGE; break;
@@ -292,14 +289,11 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'M': if (cli_parse_columns(c, optarg, &a->columns)) return CLI_USAGE; break;
     case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
     case 'u': if (cli_once(c, &a->sum, opts, ch)) return CLI_USAGE; break;
-    case 'q': c->quiet = 1; break;
-    case 'v': c->verbose = 1; break;
-    case 'h': help(); return -1;
-    default: return cli_option_error(c, ch, argc, argv, opts);
     }
   }
-  if (c->quiet) c->tty = 0;
-  if (optind < argc) return cli_usage_error(c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  if (g.help) return -1;
+  if (g.rc) return g.rc;
   if (!a->out) return cli_usage_error(c, "--out EXPERIMENT.csv is required");
   if (a->alpha_set && a->range_set) return cli_usage_error(c, "--alpha1 and --alpha1-range exclude each other");
   if (a->o.closed && a->alpha_set)

@@ -235,15 +235,13 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
       {"validate", required_argument, 0, 'V'}, {"starts", required_argument, 0, 'n'},
       {"seed", required_argument, 0, 'S'},     {"threads", required_argument, 0, 'j'},
       {"out", required_argument, 0, 'o'},      {"report", required_argument, 0, 'r'},
-      {"summary", required_argument, 0, 'u'},  {"quiet", no_argument, 0, 'q'},
-      {"verbose", no_argument, 0, 'v'},        {"help", no_argument, 0, 'h'},
-      {"jacobian", required_argument, 0, 'J'}, {"cov", required_argument, 0, 'C'},
-      {"min-fit", required_argument, 0, 'F'},  {"max-iterations", required_argument, 0, 'I'},
-      {"columns", required_argument, 0, 'M'},  {0, 0, 0, 0}};
-  int ch;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+      {"summary", required_argument, 0, 'u'},  {"jacobian", required_argument, 0, 'J'},
+      {"cov", required_argument, 0, 'C'},      {"min-fit", required_argument, 0, 'F'},
+      {"max-iterations", required_argument, 0, 'I'}, {"columns", required_argument, 0, 'M'},
+      CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
+  cli_getopt g;
+  cli_getopt_init(&g, c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     int st = CLI_OK;
     switch (ch) {
     case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;
@@ -269,15 +267,12 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
     case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
     case 'u': if (cli_once(c, &a->sumfile, opts, ch)) return CLI_USAGE; break;
     case 'M': st = cli_parse_columns(c, optarg, &a->columns); break;
-    case 'q': c->quiet = 1; break;
-    case 'v': c->verbose = 1; break;
-    case 'h': help(); *help_shown = 1; return CLI_OK;
-    default: return cli_option_error(c, ch, argc, argv, opts);
     }
     if (st != CLI_OK) return CLI_USAGE;
   }
-  if (c->quiet) c->tty = 0;
-  if (optind < argc) return cli_usage_error(c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  *help_shown = g.help;
+  if (g.help || g.rc) return g.rc;
   if (a->ndata == 0) return cli_usage_error(c, "--data RUN.csv is required");
   if (!a->out) return cli_usage_error(c, "--out FITTED.ini is required");
   return CLI_OK;

@@ -27,28 +27,22 @@ int cmd_params(int argc, char **argv, pf_outset *outer) {
   const char *file = NULL, *save = NULL;
   int si = 0;
   cli_sets sets = {0};
-  static const struct option opts[] = {{"params", required_argument, 0, 'p'},
-                                       {"set", required_argument, 0, 's'},
-                                       {"save", required_argument, 0, 'o'},
-                                       {"si", no_argument, 0, 'S'},
-                                       {"quiet", no_argument, 0, 'q'},
-                                       {"help", no_argument, 0, 'h'},
-                                       {0, 0, 0, 0}};
-  int ch;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
+  static const struct option opts[] = {
+      {"params", required_argument, 0, 'p'},  {"set", required_argument, 0, 's'},
+      {"save", required_argument, 0, 'o'},    {"si", no_argument, 0, 'S'},
+      CLI_OPTS_QUIET_HELP, {0, 0, 0, 0}};
+  cli_getopt g;
+  cli_getopt_init(&g, &c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'p': if (cli_once(&c, &file, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
     case 'o': if (cli_once(&c, &save, opts, ch)) return CLI_USAGE; break;
     case 'S': si = 1; break;
-    case 'q': c.quiet = 1; break;
-    case 'h': help(); return CLI_OK;
-    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
-  if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  if (g.help || g.rc) return g.rc;
   pf_params p;
   pf_param_origins o;
   if (cli_load_params(&c, file, &sets, &p, &o) != CLI_OK) return CLI_FAIL;

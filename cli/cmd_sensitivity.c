@@ -227,32 +227,20 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   double max_runs = 2e5, max_s = 600;
   int force = 0;
   cli_sets sets = {0};
-  static const struct option opts[] = {{"params", required_argument, 0, 'p'},
-                                       {"input", required_argument, 0, 'i'},
-                                       {"vary", required_argument, 0, 'V'},
-                                       {"method", required_argument, 0, 'm'},
-                                       {"samples", required_argument, 0, 'n'},
-                                       {"trajectories", required_argument, 0, 'R'},
-                                       {"levels", required_argument, 0, 'L'},
-                                       {"boot", required_argument, 0, 'B'},
-                                       {"seed", required_argument, 0, 'S'},
-                                       {"threads", required_argument, 0, 'T'},
-                                       {"report", required_argument, 0, 'r'},
-                                       {"csv", required_argument, 0, 'c'},
-                                       {"metric", required_argument, 0, 'M'},
-                                       {"set", required_argument, 0, 's'},
-                                       {"quiet", no_argument, 0, 'q'},
-                                       {"verbose", no_argument, 0, 'v'},
-                                       {"help", no_argument, 0, 'h'},
-                                       {"max-runs", required_argument, 0, 'X'},
-                                       {"max-time", required_argument, 0, 'Y'},
-                                       {"force", no_argument, 0, 'F'},
-                                       {"columns", required_argument, 0, 'C'},
-                                       {0, 0, 0, 0}};
-  int ch;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+  static const struct option opts[] = {
+      {"params", required_argument, 0, 'p'},        {"input", required_argument, 0, 'i'},
+      {"vary", required_argument, 0, 'V'},          {"method", required_argument, 0, 'm'},
+      {"samples", required_argument, 0, 'n'},       {"trajectories", required_argument, 0, 'R'},
+      {"levels", required_argument, 0, 'L'},        {"boot", required_argument, 0, 'B'},
+      {"seed", required_argument, 0, 'S'},          {"threads", required_argument, 0, 'T'},
+      {"report", required_argument, 0, 'r'},        {"csv", required_argument, 0, 'c'},
+      {"metric", required_argument, 0, 'M'},        {"set", required_argument, 0, 's'},
+      {"max-runs", required_argument, 0, 'X'},      {"max-time", required_argument, 0, 'Y'},
+      {"force", no_argument, 0, 'F'},               {"columns", required_argument, 0, 'C'},
+      CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
+  cli_getopt g;
+  cli_getopt_init(&g, &c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'p': if (cli_once(&c, &pfile, opts, ch)) return CLI_USAGE; break;
     case 'i': if (cli_once(&c, &in, opts, ch)) return CLI_USAGE; break;
@@ -274,13 +262,10 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
     case 'c': if (cli_once(&c, &csv, opts, ch)) return CLI_USAGE; break;
     case 'M': if (cli_once(&c, &metric, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;
-    case 'q': c.quiet = 1; c.tty = 0; break;
-    case 'v': c.verbose = 1; break;
-    case 'h': help(); return CLI_OK;
-    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
-  if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  if (g.help || g.rc) return g.rc;
   const int meth = pf_study_method_parse(method);
   if (meth < 0) return cli_usage_error(&c, "--method '%s': expected local, sweep, grid, morris or sobol", method);
   if (!in) return cli_usage_error(&c, "--input IN.csv is required");

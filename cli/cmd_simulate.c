@@ -45,21 +45,14 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
   const char *pfile = NULL, *in = NULL, *out = NULL, *rep = NULL, *columns = NULL;
   int closed = 0;
   cli_sets sets = {0};
-  static const struct option opts[] = {{"params", required_argument, 0, 'p'},
-                                       {"input", required_argument, 0, 'i'},
-                                       {"output", required_argument, 0, 'o'},
-                                       {"set", required_argument, 0, 's'},
-                                       {"report", required_argument, 0, 'r'},
-                                       {"closed-loop", no_argument, 0, 'C'},
-                                       {"columns", required_argument, 0, 'c'},
-                                       {"quiet", no_argument, 0, 'q'},
-                                       {"verbose", no_argument, 0, 'v'},
-                                       {"help", no_argument, 0, 'h'},
-                                       {0, 0, 0, 0}};
-  int ch;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+  static const struct option opts[] = {
+      {"params", required_argument, 0, 'p'},   {"input", required_argument, 0, 'i'},
+      {"output", required_argument, 0, 'o'},   {"set", required_argument, 0, 's'},
+      {"report", required_argument, 0, 'r'},   {"closed-loop", no_argument, 0, 'C'},
+      {"columns", required_argument, 0, 'c'},  CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
+  cli_getopt g;
+  cli_getopt_init(&g, &c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'p': if (cli_once(&c, &pfile, opts, ch)) return CLI_USAGE; break;
     case 'i': if (cli_once(&c, &in, opts, ch)) return CLI_USAGE; break;
@@ -68,13 +61,10 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
     case 'r': if (cli_once(&c, &rep, opts, ch)) return CLI_USAGE; break;
     case 'C': closed = 1; break;
     case 'c': if (cli_parse_columns(&c, optarg, &columns)) return CLI_USAGE; break;
-    case 'q': c.quiet = 1; break;
-    case 'v': c.verbose = 1; break;
-    case 'h': help(); return CLI_OK;
-    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
-  if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  if (g.help || g.rc) return g.rc;
   if (!in) return cli_usage_error(&c, "--input IN.csv is required");
   if (!out && !rep) return cli_usage_error(&c, "--output OUT.csv (or --report DIR) is required");
 

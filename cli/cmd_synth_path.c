@@ -246,12 +246,11 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
       {"assembly", 1, 0, 'A'}, {"crank-rocker", 0, 0, 'K'}, {"grashof", 0, 0, 'G'},
       {"bound", 1, 0, 'B'}, {"unit", 1, 0, 'u'}, {"summary", 1, 0, 'S'}, {"out", 1, 0, 'o'},
       {"report", 1, 0, 'r'}, {"seed", 1, 0, 's'}, {"starts", 1, 0, 'n'}, {"maxeval", 1, 0, 'm'},
-      {"quiet", 0, 0, 'q'}, {"verbose", 0, 0, 'v'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0}};
-  int ch;
+      CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
   long v;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+  cli_getopt g;
+  cli_getopt_init(&g, c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'P': if (cli_once(c, &a->pts, opts, ch)) return CLI_USAGE; break;
     case 't':
@@ -316,13 +315,11 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
         return cli_usage_error(c, "--maxeval %s: expected an integer 0..100000000", optarg);
       o->global_maxeval = (int)v;
       break;
-    case 'q': c->quiet = 1; c->tty = 0; break;
-    case 'v': c->verbose = 1; break;
-    case 'h': path_help(); return -1;
-    default: return cli_option_error(c, ch, argc, argv, opts);
     }
   }
-  if (optind < argc) return cli_usage_error(c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) path_help();
+  if (g.help) return -1;
+  if (g.rc) return g.rc;
   if (!a->pts) return cli_usage_error(c, "--points PTS.csv is required");
   if (a->cyclic && !a->closed) return cli_usage_error(c, "--cyclic needs --closed");
   return CLI_OK;

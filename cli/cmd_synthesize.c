@@ -22,7 +22,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-
 /* all != 0: `synthesize --help` (every sub-command); 0: finger/evaluate --help (only what
  * they take; path has its own help). */
 static void help(int all) {
@@ -322,17 +321,17 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
       {"min-sweep", 1, 0, 'W'}, {"mu-range", 1, 0, 'U'}, {"force-req", 1, 0, 'R'},
       {"p-max", 1, 0, 'X'}, {"dorsal-clearance", 1, 0, 'D'}, {"pip-ratio", 1, 0, 'k'},
       {"mcp-range", 1, 0, 'Q'}, {"out", 1, 0, 'o'}, {"input-out", 1, 0, 'N'},
-      {"report", 1, 0, 'r'}, {"summary", 1, 0, 'S'}, {"quiet", 0, 0, 'q'},
-      {"verbose", 0, 0, 'v'}, {"help", 0, 0, 'h'}, {"finger-radius", 1, 0, 'G'},
+      {"report", 1, 0, 'r'}, {"summary", 1, 0, 'S'}, CLI_OPTS_QUIET_VERBOSE_HELP,
+      {"finger-radius", 1, 0, 'G'},
       {"interference-clearance", 1, 0, 'I'}, {"placement", 1, 0, 'L'}, {"pad", 1, 0, 'A'},
       {"dorsal-rule", 1, 0, 'd'}, {"hinge-exempt", 1, 0, 'H'}, {"hand-plane", 1, 0, 'P'},
       {"posture-band", 1, 0, 'Y'}, {"rmse-target", 1, 0, 'T'}, {"dir-max", 1, 0, 'Z'},
       {"coupler-min", 1, 0, 'C'}, {"kf-min", 1, 0, 'K'}, {0, 0, 0, 0}};
   const double inf = HUGE_VAL;
-  int ch, r = CLI_OK;
-  optind = 1;
-  opterr = 0;
-  while (r == CLI_OK && (ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+  int r = CLI_OK;
+  cli_getopt g;
+  cli_getopt_init(&g, c, argc, argv, opts);
+  for (int ch; r == CLI_OK && (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'f': r = cli_once(c, &a->fspec, opts, ch); break;
     case 'F': r = cli_once(c, &a->fset, opts, ch); break;
@@ -379,14 +378,11 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
     case 'N': r = cli_once(c, &a->inout, opts, ch); break;
     case 'r': r = cli_once(c, &a->rep, opts, ch); break;
     case 'S': r = cli_once(c, &a->sum, opts, ch); break;
-    case 'q': c->quiet = 1; c->tty = 0; break;
-    case 'v': c->verbose = 1; break;
-    case 'h': help(0); return -1;
-    default: r = cli_option_error(c, ch, argc, argv, opts); break;
     }
   }
-  if (r == CLI_OK && optind < argc) r = cli_usage_error(c, "unexpected argument '%s'", argv[optind]);
-  return r;
+  if (r != CLI_OK) return r;
+  if (g.help) help(0);
+  return g.help ? -1 : g.rc;
 }
 
 /* The finger of the command line; label describes it. */
