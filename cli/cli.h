@@ -88,6 +88,12 @@ int cli_apply_run_meta(const cli_ctx *c, const pf_run_data *run, const cli_sets 
  * loader of the subcommands. Errors printed; CLI_OK or CLI_FAIL (run left empty). */
 int cli_read_run(const cli_ctx *c, const char *path, const char *columns, const cli_sets *sets,
                  pf_params *p, pf_param_origins *o, pf_run_data *run);
+/* A replayed vref_V column outside the valve's range [valve.V_min, valve.V_max] of p: the
+ * replay clips it (docs/model.md section 9), so a command in the wrong unit (mV, or a 0-10 V
+ * range scaled to 0-100) would drive the plant at the limit silently. Warns (unless quiet)
+ * with the file, the first sample outside (time and value), the count and the range;
+ * nothing for a run without vref_V. */
+void cli_warn_vref_range(const cli_ctx *c, const char *path, const pf_run_data *run, const pf_params *p);
 /* --columns MAP: checks the mapping at option time (usage error naming --columns; given
  * twice, a usage error too: the mappings are not merged). *out must start NULL. */
 int cli_parse_columns(const cli_ctx *c, const char *text, const char **out);

@@ -353,6 +353,20 @@ int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double l
   return CLI_OK;
 }
 
+void cli_warn_vref_range(const cli_ctx *c, const char *path, const pf_run_data *run, const pf_params *p) {
+  if (!run->vref_V) return;
+  const double lo = p->valve.V_min, hi = p->valve.V_max;
+  size_t n_out = 0, first = 0;
+  for (size_t i = 0; i < run->n; i++)
+    if (run->vref_V[i] < lo || run->vref_V[i] > hi) {
+      if (!n_out++) first = i;
+    }
+  if (n_out)
+    cli_warn(c, "%s: vref_V = %g V at t = %g s is outside the valve's range [%g, %g] V (valve.V_min, "
+                "valve.V_max; %zu of %zu samples): the replay clips it to the range; is the column in volts?",
+             path, run->vref_V[first], run->time_s[first], lo, hi, n_out, run->n);
+}
+
 /* ---------------------------------------------------------------- getopt errors */
 
 int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const struct option *opts) {

@@ -39,7 +39,8 @@ static void help(void) {
          "               synthesis with 40 generations instead of 120\n"
          "  -q, --quiet  errors only\n"
          "  -h, --help   this text\n\n"
-         "All reports and the index DIR/README.md are written together at the end: a part\n"
+         "All reports and the index DIR/README.md are written together at the end (an existing\n"
+         "DIR/README.md that is not an earlier demo's index is refused, never replaced): a part\n"
          "that fails stops the demo, and DIR is left as it was (exit 1; SIGINT/SIGTERM: 130/143).\n");
 }
 
@@ -77,6 +78,18 @@ static int write_index(FILE *f, void *user) {
                "generations. Run `pamfinger demo` without `--quick` for the full examples.\n\n");
   for (int i = 0; i < x->np; i++) fprintf(f, "- [%s](%s/report.md)\n", x->parts[i].name, x->parts[i].dir);
   return PF_OK;
+}
+
+/* 1 if `path` may be replaced by the index: absent, or an index of an earlier demo (its
+ * first line). Anything else is the user's file (`--out .` in a repository would replace
+ * its README.md, `--out DIR` equal to --data the data's README.md): never overwritten. */
+static int index_replaceable(const char *path) {
+  FILE *f = fopen(path, "r");
+  if (!f) return !cli_exists(path);
+  char line[32] = "";
+  const int ok = fgets(line, sizeof line, f) && !strcmp(line, "# pamfinger demo\n");
+  fclose(f);
+  return ok;
 }
 
 /* One demo: its paths, its output set, the parts run so far and the directories it
@@ -269,6 +282,9 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   if (d.dp.nomem) cli_error(&c, "out of memory");
   else if (!cli_exists(in_free) || !cli_exists(table1))
     cli_error(&c, "cannot find the shipped data in '%s' (run from the repository root or pass --data DIR)", data);
+  else if (!index_replaceable(idx))
+    cli_error(&c, "%s exists and is not the index of an earlier demo (it does not start with "
+                  "'# pamfinger demo'): refusing to overwrite it; give another --out DIR", idx);
   else if (mkdir(out, 0777) != 0 && errno != EEXIST)
     cli_error(&c, "cannot create %s: %s", out, strerror(errno));
   else if ((d.os = cli_outputs_begin(&c)) && (idx_st = cli_outputs_file(&c, d.os, "--out", idx)))

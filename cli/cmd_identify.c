@@ -306,6 +306,7 @@ static int read_runs(const cli_ctx *c, const id_args *a, const pf_params *base,
     runs[k].replay = a->replay;
     runs[k].params = *base;
     if (cli_apply_run_meta(c, &rd[k], &a->sets, &runs[k].params, NULL) != CLI_OK) return CLI_FAIL;
+    if (a->replay) cli_warn_vref_range(c, files[k], &rd[k], &runs[k].params);
   }
   return CLI_OK;
 }

@@ -8,6 +8,7 @@
 #define _GNU_SOURCE
 #include "cli.h"
 
+#include "pf_clock.h"
 #include "pf_report.h"
 #include "pf_sensitivity.h"
 
@@ -17,7 +18,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 static void help(void) {
   printf(
@@ -136,22 +136,21 @@ static double planned_runs(int meth, int k, const pf_study_param *par, const pf_
   }
 }
 
-/* Wall time of one closed-loop simulation of the input at p, s (NaN if it cannot run). */
-static double time_one_run(const pf_params *p, const pf_run_data *run) {
-  pf_error err;
-  pf_model *m = pf_model_create(p, &err);
-  pf_sim *s = m ? pf_sim_create(run->n, &err) : NULL;
-  double dt = NAN;
-  struct timespec a, b;
-  if (s && pf_sim_set_input(s, run->n, run->time_s, run->alpha1_rad, NULL, &err) == PF_OK) {
-    clock_gettime(CLOCK_MONOTONIC, &a);
-    (void)pf_simulate(m, s, &err); /* a failure costs time too; the study reports it */
-    clock_gettime(CLOCK_MONOTONIC, &b);
-    dt = (double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec);
-  }
+/* The nominal run (closed loop at p): its wall time into *dt_s, for the cost plan, and its
+ * status: a study whose nominal point cannot run (an input the linkage cannot assemble, an
+ * angle too steep to interpolate, a failed simulation) is refused before its runs start,
+ * with the reason in err (every plan's row 0 is the nominal point). */
+static int nominal_run(const pf_params *p, const pf_run_data *run, double *dt_s, pf_error *err) {
+  pf_model *m = pf_model_create(p, err);
+  pf_sim *s = m ? pf_sim_create(run->n, err) : NULL;
+  int st = s ? pf_sim_set_input(s, run->n, run->time_s, run->alpha1_rad, NULL, err) : PF_ERR_NOMEM;
+  if (s) pf_sim_set_cancel(s, cli_sim_cancel, NULL); /* SIGINT stops it too */
+  const double t0 = pf_clock_s();
+  if (st == PF_OK) st = pf_simulate(m, s, err);
+  *dt_s = pf_clock_s() - t0;
   pf_sim_destroy(s);
   pf_model_destroy(m);
-  return dt;
+  return st;
 }
 
 /* Plans the cost before running: the number of simulations times the measured time of
@@ -314,8 +313,15 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_progress prog = {.c = &c, .label = "simulations"};
   so.progress = cli_progress_cb;
   so.progress_user = &prog;
-  if (check_cost(&c, planned_runs(meth, k, par, &so), time_one_run(&p, &run),
-                 threads > 0 ? threads : pf_ncores(), max_runs, max_s, force) != CLI_OK) {
+  double t1 = 0;
+  if (nominal_run(&p, &run, &t1, &err) != PF_OK) {
+    if (cli_interrupted()) goto done; /* exit 128 + signal */
+    cli_error(&c, "%s: the nominal run (the parameters as given) cannot be simulated, so no study "
+                  "was run: %s", in, err.msg);
+    goto done;
+  }
+  if (check_cost(&c, planned_runs(meth, k, par, &so), t1, threads > 0 ? threads : pf_ncores(), max_runs,
+                 max_s, force) != CLI_OK) {
     rc = CLI_USAGE;
     goto done;
   }

@@ -88,6 +88,7 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
   if (!(m = pf_model_create(&p, &err))) { cli_error(&c, "%s", err.msg); goto done; }
   if (!(s = pf_sim_create(run.n, &err))) { cli_error(&c, "%s", err.msg); goto done; }
   const double *vref = closed ? NULL : run.vref_V;
+  if (vref) cli_warn_vref_range(&c, in, &run, &p);
   pf_sim_set_cancel(s, cli_sim_cancel, NULL); /* SIGINT/SIGTERM stop a long run promptly */
   int st_sim = pf_sim_set_input(s, run.n, run.time_s, run.alpha1_rad, vref, &err);
   if (st_sim == PF_OK) st_sim = pf_simulate(m, s, &err);

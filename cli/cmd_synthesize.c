@@ -22,6 +22,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Phalanx lengths of --finger and --finger-set rows are in (0, FINGER_MAX_MM) mm: a human
+ * finger's are tens of mm; a larger number is a unit slip (m or um), not a finger. */
+#define FINGER_MAX_MM 1000.0
+
 /* all != 0: `synthesize --help` (every sub-command); 0: finger/evaluate --help (only what
  * they take; path has its own help). */
 static void help(int all) {
@@ -49,7 +53,8 @@ static void help(int all) {
       "enforced margin < 0) has its printout, summary (feasible,0) and report written and\n"
       "exits 1, naming the worst violated constraint: exit 0 means the design does its job.\n\n"
       "finger/evaluate options (see docs/synthesis.md):\n"
-      "  --finger P,M,D        phalanx lengths in mm (proximal, middle, distal incl. pulp)\n"
+      "  --finger P,M,D        phalanx lengths in mm (proximal, middle, distal incl. pulp),\n"
+      "                        each in (0, 1000)\n"
       "  --finger-set F:ROW    a row of datasets/fingers.csv, e.g. datasets/fingers.csv:index_p95\n"
       "  --base P.ini          parameters that are not designed (default: Table 1); its linkage\n"
       "                        is the reference device of the tracking target\n"
@@ -219,9 +224,9 @@ static int read_finger_set(const cli_ctx *c, const char *spec, pf_finger *f, cha
       rc = cli_error(c, "%s", err.msg);
       goto out;
     }
-    if (!(v[k] > 0 && v[k] < 1000)) {
-      rc = cli_error(c, "%s:%d:%d: %s = %g of row '%s' must be in (0, 1000) mm", path, t.line[hit], col[k] + 1,
-                     need[k], v[k], row);
+    if (!(v[k] > 0 && v[k] < FINGER_MAX_MM)) {
+      rc = cli_error(c, "%s:%d:%d: %s = %g of row '%s' must be in (0, %g) mm", path, t.line[hit], col[k] + 1,
+                     need[k], v[k], row, FINGER_MAX_MM);
       goto out;
     }
   }
@@ -390,9 +395,11 @@ static int syn_finger(cli_ctx *c, const syn_args *a, pf_finger *fg, char *label,
   pf_finger_default(fg);
   if (a->fspec) {
     double v[3];
-    if (cli_parse_doubles(a->fspec, ',', v, 3) ||
-        !(v[0] > 0 && v[1] > 0 && v[2] > 0) || !isfinite(v[0] + v[1] + v[2]))
-      return cli_usage_error(c, "--finger %s: expected three positive lengths in mm, e.g. 40,25,20", a->fspec);
+    int ok = !cli_parse_doubles(a->fspec, ',', v, 3);
+    for (int k = 0; k < 3 && ok; k++) ok = v[k] > 0 && v[k] < FINGER_MAX_MM; /* as --finger-set */
+    if (!ok)
+      return cli_usage_error(c, "--finger %s: expected three lengths in (0, %g) mm, e.g. 40,25,20", a->fspec,
+                             FINGER_MAX_MM);
     fg->L_p = v[0] * 1e-3;
     fg->L_m = v[1] * 1e-3;
     fg->L_d = v[2] * 1e-3;

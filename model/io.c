@@ -479,6 +479,10 @@ ssize_t pf__getline(char **buf, size_t *cap, FILE *f) {
     }
     (*buf)[n++] = (char)ch;
     if (ch == '\n') break;
+    if (ch == '\0') { /* not text: the caller refuses this line (see model_internal.h) */
+      (*buf)[n++] = '\n';
+      break;
+    }
     if (ch == '\r') {
       const int next = getc_unlocked(f);
       if (next == '\n') (*buf)[n++] = '\n';
@@ -638,7 +642,14 @@ pf_status pf_run_read_columns(const char *path, const char *columns, pf_run_data
       s += 3;
       len -= 3;
     }
-    if (!pending) { /* not inside a quoted field that continues from the previous line */
+    if (memchr(s, '\0', len) && pending) { /* libcsv would read on in the quoted field */
+      c.failed = 1;
+      pf_seterr(&c.e, PF_ERR_PARSE, "%s:%d: NUL byte inside a quoted cell (a binary file?)", path, c.lineno);
+      break;
+    }
+    /* not inside a quoted field that continues from the previous line; a line with a NUL
+     * is not a comment (the cell reader refuses it with its column) */
+    if (!pending && !memchr(s, '\0', len)) {
       const char *q = s + strspn(s, " \t");
       if (*q == '#') {
         ncomment++;

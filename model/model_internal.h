@@ -189,8 +189,12 @@ static inline char *pf__trim(char *s) {
 
 /* Reads one physical line into *buf (grown as needed; free() it), terminator kept: LF,
  * CRLF or a lone CR (classic Mac files), so that line numbers in messages count what an
- * editor shows and two rows never share one line number. Returns the length (NUL bytes
- * inside count), -1 at end of file or on a read error (check ferror), -2 out of memory. Shared by the run and table CSV readers. */
+ * editor shows and two rows never share one line number. A NUL byte ends the line too
+ * (kept, followed by an LF; the rest of the physical line stays unread): a text file has
+ * none and every reader refuses a line that holds one, so a binary stream without line
+ * ends (a device like /dev/zero) stops at its first NUL instead of filling the memory.
+ * Returns the length (the NUL counts), -1 at end of file or on a read error (check
+ * ferror), -2 out of memory. Shared by the run, table and parameter readers. */
 ssize_t pf__getline(char **buf, size_t *cap, FILE *f);
 
 /* Test and benchmark hooks (not public API: a user has no reason to call them).

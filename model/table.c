@@ -146,7 +146,11 @@ static void t_parse(tctx *c, FILE *f, struct csv_parser *p) {
     char *s = line;
     size_t len = (size_t)n;
     if (c->lineno == 1 && len >= 3 && !memcmp(s, "\xEF\xBB\xBF", 3)) s += 3, len -= 3;
-    if (!pending) {
+    if (memchr(s, '\0', len) && pending) { /* libcsv would read on in the quoted field */
+      tfail(c, PF_ERR_PARSE, "NUL byte inside a quoted cell (a binary file?)");
+      break;
+    }
+    if (!pending && !memchr(s, '\0', len)) { /* a line with a NUL is refused by t_field */
       const char *q = s + strspn(s, " \t");
       /* comment, or blank in every byte (a line starting with a NUL is not blank) */
       if (*q == '#' || strspn(q, "\r\n") == len - (size_t)(q - s)) continue;

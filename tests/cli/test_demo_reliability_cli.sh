@@ -24,7 +24,7 @@ grep -q FAILED "$long/README.md" && fail "a demo part failed: $(cat "$long/READM
 [ -z "$(find . -name '*.tmp.*' | head -1)" ] || fail "temp files left by demo --out LONG"
 
 # SIGINT: stop, keep the old index, leave nothing behind
-mkdir -p o2 && echo "old index" >o2/README.md
+mkdir -p o2 && printf '# pamfinger demo\nold index\n' >o2/README.md
 (cd "$SRC" && exec "$PF" demo --quick --out "$OLDPWD/o2") >out.txt 2>err.txt &
 pid=$!
 for _ in $(seq 100); do compgen -G 'o2/simulate_free_motion/*.tmp.*' >/dev/null && break; sleep 0.05; done
@@ -32,7 +32,7 @@ kill -s INT $pid
 wait $pid
 rc=$?
 [ "$rc" = 130 ] || fail "demo SIGINT: exit $rc: $(tail -c 300 err.txt)"
-[ "$(cat o2/README.md)" = "old index" ] || fail "demo SIGINT: the old index was replaced"
+[ "$(tail -n 1 o2/README.md)" = "old index" ] || fail "demo SIGINT: the old index was replaced"
 grep -q "running pamfinger identify" err.txt && fail "demo SIGINT: later parts still ran"
 [ -z "$(find o2 -name '*.tmp.*' | head -1)" ] || fail "demo SIGINT: temp files left: $(find o2 -name '*.tmp.*')"
 

@@ -83,7 +83,7 @@ expect 2 "--finger-set $SRC/datasets/fingers.csv: expected FILE.csv:ROW" -- \
 
 # --- demo: all or nothing
 cp -r "$SRC/datasets" data && echo garbage >data/synthetic/steps_noisy.csv
-mkdir -p o/simulate_steps && echo "old report" >o/simulate_steps/report.md && echo "old index" >o/README.md
+mkdir -p o/simulate_steps && echo "old report" >o/simulate_steps/report.md && printf '# pamfinger demo\nold index\n' >o/README.md
 (find o -print; cat o/README.md o/simulate_steps/report.md) >o.before
 expect 1 "part 'Identification on synthetic recorded runs' failed (exit 1): the demo stopped and changed nothing under o/" -- \
   "$PF" demo --quick --data data --out o
