@@ -187,10 +187,40 @@ double id_lag1_limit(const pf_id_options *o, double sd, long T) {
  * tau, and the Bartlett weights need a lag several times the correlation time to keep
  * most of it), at most T/4. Not without the test: the encoder's held offsets correlate
  * the residuals of a right model too, and B_angle already counts them. */
+/* Channels per run the draws' autocovariances are kept for (force, pmu, p1). */
+#define ID_NCH 3
+
+/* What the angle-error draws say about the residuals of a right model (docs/identify.md,
+ * misfit tests): the mean and the variance over the draws of the part of the cost they
+ * leave, and per run and channel the lagged products sum_i u_i u_{i+l}, l = 0..lmax, of
+ * that part of each draw. */
+typedef struct angle_stats {
+  double usq_mean, usq_var;
+  double *acov; /* ndraws * nruns * ID_NCH * (lmax + 1), owned by the caller (free) */
+  int lmax, ndraws;
+} angle_stats;
+
+static double *acov_slot(double *acov, int lmax, int nruns, int d, int k, int c) {
+  return acov + (((size_t)d * (size_t)nruns + (size_t)k) * ID_NCH + (size_t)c) * (size_t)(lmax + 1);
+}
+
+/* The draws' mean of sum_i u_i u_{i+l} / T over channel c of run k (0 beyond lmax). */
+static double angle_acov(const angle_stats *as, int nruns, int k, int c, long l) {
+  if (l > as->lmax || as->ndraws < 1) return 0;
+  double s = 0;
+  for (int d = 0; d < as->ndraws; d++) s += acov_slot(as->acov, as->lmax, nruns, d, k, c)[l];
+  return s / as->ndraws;
+}
+
+/* Newey-West's lag rule 4 (T/100)^(2/9) (options.hac_lag if set), below T. */
+static long nw_lag(const pf_id_options *o, long T) {
+  const long nw = o->hac_lag > 0 ? o->hac_lag : (long)floor(4.0 * pow((double)T / 100.0, 2.0 / 9.0));
+  return nw < T ? nw : T - 1;
+}
+
 static long hac_lag_of(const pf_id_options *o, const double *rc, long T, int lengthen) {
-  if (o->hac_lag > 0) return o->hac_lag;
-  const long nw = (long)floor(4.0 * pow((double)T / 100.0, 2.0 / 9.0)), cap = T / 4;
-  if (!lengthen) return nw < T ? nw : T - 1;
+  const long nw = nw_lag(o, T), cap = T / 4;
+  if (o->hac_lag > 0 || !lengthen) return nw;
   double g0 = 0;
   for (long i = 0; i < T; i++) g0 += rc[i] * rc[i];
   const double band = 2.0 / sqrt((double)T);
@@ -215,9 +245,14 @@ static long hac_lag_of(const pf_id_options *o, const double *rc, long T, int len
  * those few residuals, and the variance it gives scatters by +-30-40 % from one recording
  * to the next and is 10 % low on average (omega_n = 250 rad/s, docs/identify.md); gamma
  * averages all T. Channels are independent sensors: no cross-channel terms. *lag_out:
- * the longest lag used; res->mf: the lag-1 test's expectation and limit per run. */
+ * the longest lag used; res->mf: the lag-1 test's expectation and limit per run. as (may
+ * be NULL): the angle-error draws, whose mean autocovariances (up to as->lmax) are taken
+ * off the residuals' since B_angle counts the angle error (the encoder's offset held over
+ * a stretch of constant angle correlates the residuals of a right model, most in open
+ * loop: counted twice, the replayed designs' zeta and omega_n s.e. came out 10-17 %
+ * larger). */
 static void stationary_hac(const id_prob *P, const double *J, const double *r, const pf_id_result *res,
-                           double *B, int *lag_out) {
+                           const angle_stats *as, double *B, int *lag_out) {
   const int n = P->n;
   *lag_out = 0;
   for (int k = 0; k < P->nruns; k++) {
@@ -233,6 +268,7 @@ static void stationary_hac(const id_prob *P, const double *J, const double *r, c
       for (long l = 0; l <= L && l < T; l++) {
         double g = 0, S[PF_ID_MAXP * PF_ID_MAXP] = {0};
         for (long i = 0; i + l < T; i++) g += rc[i] * rc[i + l];
+        g -= as ? angle_acov(as, P->nruns, k, c, l) : 0; /* B_angle counts that part */
         /* Bartlett weight, 1/2 at lag 0 (which appears once: S + S^T below) */
         const double wl = (l == 0 ? 0.5 : 1.0 - (double)l / (double)(L + 1)) * g / (double)T;
         for (long i = 0; i + l < T; i++) {
@@ -261,8 +297,9 @@ typedef struct draw_ctx {
   const double *Ai;   /* (J^T J)^-1 */
   double *g;          /* ndraws * n: J^T u per draw */
   double *usq;        /* ndraws: |(I - H) u|^2, the part of the cost the fit leaves */
-  double *lag;        /* ndraws * nruns * 2: that part's sum of squares and of lag-1
-                         products over each run's force rows */
+  double *acov;       /* ndraws * nruns * ID_NCH * (lmax + 1): that part's lagged products
+                         per run and channel (angle_stats) */
+  int lmax;
   int *st;            /* ndraws */
   pf_sim *const *ref; /* nruns: simulated with the recorded angles (their geometry cache) */
 } draw_ctx;
@@ -326,14 +363,16 @@ static int draw_task(size_t dr, int thread, void *user) {
   }
   c->usq[dr] = s2;
   for (int k = 0; k < P->nruns; k++) {
-    const double *u = r + P->off[k];
-    double l0 = 0, l1 = 0;
-    for (size_t i = 0; i < P->runs[k].data->n; i++) {
-      l0 += u[i] * u[i];
-      if (i > 0) l1 += u[i] * u[i - 1];
+    const long T = (long)P->runs[k].data->n;
+    for (int ch = 0; ch < 1 + P->use_pmu[k] + P->use_p1[k]; ch++) {
+      const double *u = r + P->off[k] + ch * T;
+      double *a = acov_slot(c->acov, c->lmax, P->nruns, (int)dr, k, ch);
+      for (long l = 0; l <= c->lmax && l < T; l++) {
+        double v = 0;
+        for (long i = 0; i + l < T; i++) v += u[i] * u[i + l];
+        a[l] = v / (double)T;
+      }
     }
-    c->lag[(dr * (size_t)P->nruns + (size_t)k) * 2] = l0;
-    c->lag[(dr * (size_t)P->nruns + (size_t)k) * 2 + 1] = l1;
   }
   return 0;
 }
@@ -365,15 +404,6 @@ static int coarse_residuals(const id_prob *P, const double *x, const double *r, 
 }
 
 /* B_in = mean over draws of g g^T; *usq_mean = mean sum u^2. Returns PF_OK or NOMEM. */
-/* What the angle-error draws say about the residuals of a right model (docs/identify.md,
- * misfit tests): the mean and the variance over the draws of the part of the cost they
- * leave, and per run the force rows' sum of squares and lag-1 products of each draw. */
-typedef struct angle_stats {
-  double usq_mean, usq_var;
-  double *lag; /* ndraws * nruns * 2, owned by the caller (free) */
-  int ndraws;
-} angle_stats;
-
 static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const double *J,
                       const double *r, const double *Ai, const pf_id_result *res, double *B,
                       angle_stats *as) {
@@ -386,9 +416,9 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   draw_ctx c = {P, x, J, r, res, calloc((size_t)(nthr * P->nruns), sizeof(pf_sim *)),
                 calloc((size_t)nthr, sizeof(double *)), calloc((size_t)nthr, sizeof(double *)), Ai,
                 malloc((size_t)K * (size_t)n * sizeof(double)), malloc((size_t)K * sizeof(double)),
-                calloc((size_t)K * (size_t)P->nruns * 2, sizeof(double)), calloc((size_t)K, sizeof(int)),
-                L->sims};
-  int st = (c.sims && c.abuf && c.rbuf && c.g && c.usq && c.lag && c.st) ? PF_OK : PF_ERR_NOMEM;
+                NULL, as->lmax, calloc((size_t)K, sizeof(int)), L->sims};
+  c.acov = calloc((size_t)K * (size_t)P->nruns * ID_NCH * (size_t)(as->lmax + 1), sizeof(double));
+  int st = (c.sims && c.abuf && c.rbuf && c.g && c.usq && c.acov && c.st) ? PF_OK : PF_ERR_NOMEM;
   for (int t = 0; !st && t < nthr; t++) {
     c.abuf[t] = malloc(nmax * sizeof(double));
     c.rbuf[t] = malloc((size_t)P->m * sizeof(double));
@@ -409,9 +439,9 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   for (int d = 0; !st && d < K; d++) {
     if (c.st[d] == PF_ERR_NOMEM) st = PF_ERR_NOMEM;
     if (c.st[d]) continue; /* a draw the model cannot simulate is left out */
-    if (used != d) /* compact the used draws' lag sums to the front */
-      memmove(c.lag + (size_t)used * P->nruns * 2, c.lag + (size_t)d * P->nruns * 2,
-              (size_t)P->nruns * 2 * sizeof(double));
+    if (used != d) /* compact the used draws' lagged products to the front */
+      memmove(acov_slot(c.acov, c.lmax, P->nruns, used, 0, 0), acov_slot(c.acov, c.lmax, P->nruns, d, 0, 0),
+              (size_t)P->nruns * ID_NCH * (size_t)(c.lmax + 1) * sizeof(double));
     used++;
     us += c.usq[d], us2 += c.usq[d] * c.usq[d];
     for (int a = 0; a < n; a++)
@@ -422,7 +452,7 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   as->usq_mean = used > 0 ? us / used : 0;
   as->usq_var = used > 1 ? fmax(us2 - us * us / used, 0) / (used - 1) : 0;
   as->ndraws = used;
-  as->lag = c.lag;
+  as->acov = c.acov;
   for (int t = 0; c.sims && t < nthr * P->nruns; t++) pf_sim_destroy(c.sims[t]);
   for (int t = 0; t < nthr; t++) {
     if (c.abuf) free(c.abuf[t]);
@@ -436,10 +466,11 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
  * draws' mean lag-1 products over the sensor noise plus their mean sum of squares), and
  * the spread of that correlation over the draws (sd), into res->mf[k]. sensor: the
  * expected sum of squares of the weighted sensor noise over those rows. */
-static void angle_lag1(const angle_stats *as, int nruns, int k, double sensor, pf_id_misfit *mf) {
+static void angle_lag1(const angle_stats *as, int nruns, int k, long T, double sensor, pf_id_misfit *mf) {
   double l0 = 0, l1 = 0, rho = 0, rho2 = 0;
   for (int d = 0; d < as->ndraws; d++) {
-    const double a0 = as->lag[((size_t)d * nruns + k) * 2], a1 = as->lag[((size_t)d * nruns + k) * 2 + 1];
+    const double *a = acov_slot(as->acov, as->lmax, nruns, d, k, 0);
+    const double a0 = a[0] * (double)T, a1 = a[1] * (double)T;
     l0 += a0, l1 += a1;
     const double rd = a1 / (sensor + a0);
     rho += rd, rho2 += rd * rd;
@@ -514,12 +545,16 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
      * residuals are, which decides the HAC lag */
     int any = 0;
     for (int k = 0; k < P->nruns; k++) any |= res->angle[k].sigma_rad > 0;
+    angle_stats as = {0};
+    int have_as = 0;
+    for (int k = 0; k < P->nruns; k++)
+      as.lmax = (int)fmax(as.lmax, fmax(1, nw_lag(P->o, (long)P->runs[k].data->n)));
     if (any && P->o->input_draws > 0) {
       double Bin[PF_ID_MAXP * PF_ID_MAXP];
-      angle_stats as = {0};
       const int sa = angle_meat(P, L, x, J, r, Ai, res, Bin, &as);
       res->input_draws = as.ndraws;
       if (sa == PF_OK) {
+        have_as = as.ndraws > 0;
         sandwich(Ai, Bin, n, Cin);
         /* the cost's angle part: its mean, and its spread over realisations plus the cross
          * term with the sensor noise (variance 4 x its mean in weighted units) and the
@@ -527,12 +562,21 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
         const double nu = (double)(m - n), K = as.ndraws > 0 ? as.ndraws : 1;
         res->s2_expected += as.usq_mean / nu;
         res->s2_angle_var = (as.usq_var * (1 + 1 / K) + 4 * as.usq_mean * sn / (double)m) / (nu * nu);
-        for (int k = 0; k < P->nruns; k++) angle_lag1(&as, P->nruns, k, snF[k], &res->mf[k]);
+        for (int k = 0; k < P->nruns; k++)
+          angle_lag1(&as, P->nruns, k, (long)P->runs[k].data->n, snF[k], &res->mf[k]);
+      } else {
+        free(as.acov);
+        return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the angle-error draws");
       }
-      free(as.lag);
-      if (sa != PF_OK) return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the angle-error draws");
     }
-    stationary_hac(P, J, r, res, B, &res->hac_lag);
+    stationary_hac(P, J, r, res, have_as ? &as : NULL, B, &res->hac_lag);
+    double Bc[PF_ID_MAXP * PF_ID_MAXP];
+    memcpy(Bc, B, sizeof Bc);
+    if (have_as && id_chol(Bc, n) != 0) { /* the draws explain more than the residuals hold */
+      memset(B, 0, sizeof B);
+      stationary_hac(P, J, r, res, NULL, B, &res->hac_lag);
+    }
+    free(as.acov);
     for (int i = 0; i < n * n; i++) B[i] *= (double)m / (double)(m - n);
     sandwich(Ai, B, n, C);
     for (int i = 0; i < n * n; i++) C[i] += Cin[i];
