@@ -209,15 +209,6 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
-/* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
- * each lane does the scalar operations in the same order, so the results are the same. */
-typedef double v2d __attribute__((vector_size(16)));
-typedef long long v2i __attribute__((vector_size(16)));
-static inline v2d v2_ld(const double *p) {
-  v2d v;
-  memcpy(&v, p, sizeof v);
-  return v;
-}
 static inline v2d v2_abs(v2d x) {
   const v2i m = {INT64_MAX, INT64_MAX};
   return (v2d)((v2i)x & m);
@@ -266,7 +257,7 @@ static inline __attribute__((always_inline)) void hermite_state(double th, const
  * band of zero has no side: an input that rests exactly on the contact angle, or a step
  * that already ends at a kink, needs no retry. Bands: N, rad, V, V (h0, h1 in V/s while
  * sliding), Pa, Pa, ratio. */
-static double kink_fraction(const double *g0, const double *g1) {
+static inline __attribute__((always_inline)) double kink_fraction(const double *g0, const double *g1) {
   static const double band[NG] = {1e-9, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-12};
   /* most steps change no sign: one branch-free test of the products, in pairs */
   v2d pm = {0.0, 0.0};
@@ -296,16 +287,16 @@ static int near_valve_limit(const double *g0, const double *g1) {
   return fabs(g1[2]) <= fabs(g1[2] - g0[2]) || fabs(g1[3]) <= fabs(g1[3] - g0[3]);
 }
 
-/* en^(-1/3) for en in (0, 1e10]: a bit-level first guess refined by three Newton steps
- * (relative error < 1e-9; the step factor needs a few digits, and cbrt costs ~70
- * instructions a call). */
+/* en^(-1/3) for en in (0, 1e10]: a bit-level first guess (within 4 %) refined by two
+ * Newton steps (relative error below 2e-5; the step factor needs a few digits, and cbrt
+ * costs ~70 instructions a call). */
 static double inv_cbrt(double en) {
   uint64_t i;
   double y;
   memcpy(&i, &en, sizeof i);
   i = 0x553ef0ff289dd796ULL - i / 3;
   memcpy(&y, &i, sizeof y);
-  for (int k = 0; k < 3; k++) y *= (4.0 - en * y * y * y) * (1.0 / 3);
+  for (int k = 0; k < 2; k++) y *= (4.0 - en * y * y * y) * (1.0 / 3);
   return y;
 }
 
@@ -499,9 +490,11 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->turn = malloc(n_max * sizeof(size_t));
     s->geo = malloc(n_max * sizeof(pf_geo));
     s->samp = malloc(n_max * sizeof(pf_samp));
+    s->tseg = malloc(n_max * sizeof(pf_tseg));
+    s->tseg_ok = malloc(n_max);
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -518,7 +511,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->buf);
+  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->buf); free(s->guard_F);
   free(s);
 }
 
@@ -538,6 +531,8 @@ pf_status pf_sim_set_input(pf_sim *s, size_t n, const double *t, const double *a
   }
   s->n = n;
   memcpy(s->t, t, n * sizeof(double));
+  s->t0 = t[0];
+  s->tn = t[n - 1];
   memcpy(s->a1, a1, n * sizeof(double));
   s->has_vref = vref != NULL;
   if (vref) memcpy(s->vref, vref, n * sizeof(double));
@@ -607,6 +602,7 @@ static void geo_segments(pf_sim *s) {
     tr->theta1_rad[i] = g->th1; tr->theta2_rad[i] = g->th2; tr->beta_rad[i] = g->beta;
   }
   s->samp_valid = 0;
+  s->tseg_valid = 0;
   for (size_t i = 0; i + 1 < s->n; i++) {
     pf_geo *g = &s->geo[i];
     const double da = s->a1[i + 1] - s->a1[i];
@@ -722,6 +718,66 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
+/* The time cubic of segment i (pf_tseg) from the geometry cache; returns ok: 0 where it does
+ * not reproduce the a1-Hermite within tol[] (kF, kW1, l5) at the segment's midpoint. */
+static int tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3], pf_tseg *T) {
+  const pf_geo *g = &s->geo[i];
+  if (g->herm != 1 && g->herm != 2) return 0;
+  const double h = s->t[i + 1] - s->t[i];
+  const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
+  const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
+  double r0 = 0.0, r1 = 0.0; /* the interpolant's slopes at the two ends of the segment */
+  if (g->herm == 1) {
+    /* both interpolants match the values and the time derivatives at the two ends, so
+     * their difference has a double zero at each end and its size shows at the
+     * midpoint, where the cubic in t is (v0 + v1) / 2 + h (m0 - m1) / 8 */
+    pf__input_a1_seg(s, interp, i, 0.0, &r0);
+    pf__input_a1_seg(s, interp, i, h, &r1);
+    const double th = (pf__input_a1_seg(s, interp, i, 0.5 * h, NULL) - s->a1[i]) * g->inv_da;
+    for (int q = 0; q < 3; q++) {
+      const double va = v0[q] + th * (g->pc[q][0] + th * (g->pc[q][1] + th * g->pc[q][2]));
+      const double vt = 0.5 * (v0[q] + v1[q]) + 0.125 * h * (d0[q] * r0 - d1[q] * r1);
+      if (!(fabs(va - vt) <= tol[q])) return 0;
+    }
+  }
+  /* herm = 2: a1 does not move (r0 = r1 = 0, v1 = v0), the sample's values */
+  T->q[0][0] = s->a1[i];
+  if (interp == PF_INTERP_LINEAR) {
+    T->q[1][0] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
+    T->q[2][0] = T->q[3][0] = 0.0;
+  } else {
+    T->q[1][0] = s->cc[i]; T->q[2][0] = s->cb[i]; T->q[3][0] = s->ca[i];
+  }
+  const double ih = 1.0 / h;
+  for (int q = 0; q < 3; q++) {
+    const double m0 = d0[q] * r0, m1 = d1[q] * r1, sl = g->herm == 2 ? 0.0 : (v1[q] - v0[q]) * ih;
+    T->q[0][q + 1] = v0[q];
+    T->q[1][q + 1] = m0;
+    T->q[2][q + 1] = (3 * sl - 2 * m0 - m1) * ih;
+    T->q[3][q + 1] = (m0 + m1 - 2 * sl) * ih * ih;
+  }
+  return 1;
+}
+
+/* The time cubics (pf_tseg) for this run, unless they are valid for this input rule, and
+ * whether the right-hand side uses them: not with the closed-form kinematics (a test
+ * hook) and not with the volume change, whose rate term takes dl5/da1 and da1/dt from
+ * the a1 path. */
+static void fill_tseg(const pf_model *m, pf_sim *s) {
+  const pf_params *p = &m->p;
+  s->tseg_use = !s->exact_kin && !p->muscle.volume_change;
+  if (!s->tseg_use || (s->tseg_valid && memcmp(&s->tseg_key, &p->input, sizeof s->tseg_key) == 0)) return;
+  double mx[3] = {0.0, 0.0, 0.0};
+  for (size_t i = 0; i < s->n; i++) {
+    const double v[3] = {fabs(s->geo[i].kF), fabs(s->geo[i].kW1), fabs(s->geo[i].l5)};
+    for (int q = 0; q < 3; q++) mx[q] = v[q] > mx[q] ? v[q] : mx[q]; /* inline: fmax is a call */
+  }
+  const double tol[3] = {PF_TSEG_REL * mx[0], PF_TSEG_REL * mx[1], PF_TSEG_REL * mx[2]};
+  for (size_t i = 0; i + 1 < s->n; i++) s->tseg_ok[i] = (unsigned char)tseg_fill(s, p->input.interp, i, tol, &s->tseg[i]);
+  memcpy(&s->tseg_key, &p->input, sizeof s->tseg_key);
+  s->tseg_valid = 1;
+}
+
 /* The per-sample output cache (pf_samp) and the trace's stroke column from the geometry
  * cache, unless they are valid for these muscle and spring parameters. A sample whose
  * muscle length is outside (0, h) keeps NaN terms: its output reports the domain error. */
@@ -730,6 +786,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
   if (s->samp_valid && memcmp(&s->samp_km, &p->muscle, sizeof s->samp_km) == 0 &&
       memcmp(&s->samp_ks, &p->spring, sizeof s->samp_ks) == 0)
     return;
+  s->samp_bad = s->n;
   for (size_t i = 0; i < s->n; i++) {
     const pf_geo *g = &s->geo[i];
     pf_samp *o = &s->samp[i];
@@ -740,6 +797,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
     } else
       o->Fmu0 = o->dFmu = o->Fs = NAN;
     o->l = q.l;
+    if (s->samp_bad == s->n && !pf__muscle_in_domain(p, q.l)) s->samp_bad = i;
     s->tr.stroke_m[i] = q.C_att;
   }
   memcpy(&s->samp_km, &p->muscle, sizeof s->samp_km);
@@ -752,7 +810,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
 static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, const double *y) {
   pf_sim *s = c->s;
   const pf_samp *o = &s->samp[k];
-  if (!pf__muscle_in_domain(&c->m->p, o->l)) return domain_err(c, s->t[k], s->a1[k], o->l);
+  if (k == s->samp_bad) return domain_err(c, s->t[k], s->a1[k], o->l); /* the samples come in order */
   alg_pt A;
   alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
   pf__trace_w *tr = &s->tr;
@@ -794,6 +852,7 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
   fill_samp(m, s);
+  fill_tseg(m, s);
   if (s->geo_outside < s->n) {
     s->st.first_outside_t = s->t[s->geo_outside];
     s->st.outside_a1 = s->a1[s->geo_outside];
@@ -1140,7 +1199,8 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
   return PF_OK;
 }
 
-pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
+/* One run at m's tolerances (pf_simulate, model/guard.c, adds the accuracy guard). */
+pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   if (!m || !s) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: NULL argument");
   if (s->n < 2) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: no input set");
   const pf_params *p = &m->p;
@@ -1169,6 +1229,7 @@ pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, d
                 double *fth, pf_error *err) {
   int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
+  fill_tseg(m, s);
   if (s->ngeo) prepare_geo_models(m, s);
   ctx c = {m, s, isnan(m->p.object.alpha_contact) ? s->a1[0] : m->p.object.alpha_contact, 0, 0, 0, 0, 0, 0};
   lin L;
