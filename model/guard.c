@@ -250,8 +250,8 @@ static double error_memory(const double *J, const int *keep, int n, const double
   if (at[2] < 0) return 0.0;
   double mem = 0.0;
   for (int f = -1; f < n; f++) {
-    const double w = f < 0 ? 0.0 : fabs(wi[f]);
-    if (f >= 0 && w == 0.0) continue;
+    if (f >= 0 && !(wi[f] > 0.0)) continue; /* real modes: w = 0; pairs: once */
+    const double w = f < 0 ? 0.0 : wi[f];
     /* LU of (i w I - J) on the kept states, partial pivoting */
     double complex M[NY][NY];
     int piv[NY];
