@@ -33,7 +33,7 @@ static void help(void) {
          "  DIR/synthesis/             linkage synthesis for a 95th-percentile index finger\n\n"
          "  --out DIR    output directory (default out)\n"
          "  --data DIR   the shipped datasets directory (default datasets)\n"
-         "  --quick      a faster first look (about 60 %% of the CPU time): identification\n"
+         "  --quick      a faster first look (about 75 %% of the CPU time): identification\n"
          "               without the validation run, design without its verification fit and\n"
          "               with one comparison run, a 5 x 5 sensitivity grid instead of 9 x 9,\n"
          "               synthesis with 40 generations instead of 120\n"
@@ -208,14 +208,21 @@ static void demo_parts(demo_run *d, const char *out, const char *data, const cha
     if (quick) cut_at(a, "--validate"); /* no validation run */
     run_part(d, "Identification on synthetic recorded runs", "identify", cmd_identify, a);
   }
-  { /* experiment design with a small budget (a 4-s replay experiment of 8 levels, 40
-     * evaluations) and its verification; the full default takes minutes */
+  { /* experiment design with a small budget (a 4-s replay experiment of 8 levels, 200
+     * evaluations; the full default takes minutes) and its verification. The correlation
+     * cap (--max-corr 0.8, the default) is active at this optimum: without it the best input
+     * pairs two parameters at |corr| 0.92, so the design sits on the cap (0.79x), as any
+     * optimum of an active constraint sits on its bound; that is no fragility. What can
+     * fail is finding an input within the cap at all: at 40 evaluations (17 variables; the
+     * local phase's first simplex alone takes 18) 9 of 36 seeds found none and the demo
+     * failed; at 200 all 36 did. A design that still misses the cap fails the demo, as it
+     * should. */
     char *dd = dpath(dp, "%s/design", out);
     char *ex = dpath(dp, "%s/design/experiment.csv", out);
     char *sum = dpath(dp, "%s/design/summary.csv", out);
     if (demo_go(d)) demo_mkdir(d, dd);
     char *a[] = {"design", "--params", (char *)table1, "--out", ex, "--report", dd, "--summary", sum,
-                 "--duration", "4s", "--levels", "8", "--evals", "40", q, "--compare", (char *)in_steps,
+                 "--duration", "4s", "--levels", "8", "--evals", "200", q, "--compare", (char *)in_steps,
                  "--compare", (char *)in_free, "--verify", NULL};
     if (quick && !dp->nomem) cut_at(a, in_free); /* one comparison run, no verification fit */
     run_part(d, "Experiment design (small budget)", "design", cmd_design, a);

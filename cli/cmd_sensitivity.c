@@ -54,9 +54,11 @@ static void help(void) {
       "  --max-runs N      refuse a study of more than N simulations (default 200000)\n"
       "  --max-time S      refuse a study estimated (simulations x the measured time of one)\n"
       "                    to take more than S seconds (default 600);  --force: no limits\n"
-      "  --set K=V         override a parameter (repeatable);  -q quiet;  -v verbose;  -h help\n\n"
+      "  --set K=V         override a parameter (repeatable)\n"
+      "  -q, --quiet       errors only;  -v, --verbose  the plan and more detail;  -h, --help\n\n"
       "Runs that cannot be simulated are recorded with their reason and excluded (exit 0);\n"
-      "exit 1 if no run could be simulated besides the nominal point, 2 for usage errors.\n");
+      "exit 1 if the nominal point (the parameters as given) cannot be simulated (then no\n"
+      "study runs) or no other run could, 2 for usage errors.\n");
 }
 
 /* Parses KEY=LO:HI[:N] into sp; usage error messages printed. */
