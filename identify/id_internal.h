@@ -94,8 +94,9 @@ pf_status id_angle_errors(const pf_id_run *runs, int nruns, const pf_id_options 
                     pf_id_result *res, pf_error *err);
 
 /* Covariance at the estimate x from the Jacobian J and residuals r (both weighted):
- * classic and robust (Newey-West + propagated angle error), se, intervals, correlations,
- * variance shares, s2_expected. Uses lane L's workspace for the angle-error draws. */
+ * classic and robust (stationary HAC + propagated angle error), se, intervals, correlations,
+ * variance shares, s2_expected, s2_angle_var and each run's lag1_expected / lag1_sd (the
+ * misfit tests' right-model reference). Uses lane L's workspace for the angle-error draws. */
 pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const double *J,
                   const double *r, pf_id_result *res, pf_error *err);
 

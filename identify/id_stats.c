@@ -2,9 +2,10 @@
  * id_stats.c: the statistics of an identification: the angle-error model of each run
  * (options, else the run's '# alpha1_step = ...' / '# alpha1_sigma = ...' header, else
  * unknown), the effective-variance weights it implies, the covariance at the estimate
- * (classic s^2 (J^T J)^-1 and the robust sandwich: Newey-West long-run variance of the
- * scores plus the angle error propagated through the model by simulated encoder-error
- * realisations), and pf_id_fisher (weighted Jacobian / Fisher information at given
+ * (classic s^2 (J^T J)^-1 and the robust sandwich: the long-run variance of the scores
+ * for stationary residuals plus the angle error propagated through the model by
+ * simulated encoder-error realisations, which also say what a right model's residuals
+ * look like for the misfit tests), and pf_id_fisher (weighted Jacobian / Fisher information at given
  * values, shared with experiment design).
  *
  * Assumptions: J and r are the weighted Jacobian (d r / d x, scaled variables) and

@@ -18,9 +18,10 @@
  * Uncertainty (default PF_ID_COV_ROBUST): the force weights use the effective variance
  * sigma_eff^2 = sigma_F^2 + (dF/dalpha1)^2 sigma_a^2 of the measured angle's error
  * sigma_a (encoder step q: sigma_a^2 = q^2/12 + noise^2); the covariance is the sandwich
- * A^-1 B A^-1 (A = J^T J of the weighted residuals) with B the Newey-West (Bartlett)
- * long-run variance of the per-sample scores (serially correlated residuals) plus the
- * angle error propagated through the model (input_draws simulated encoder-error
+ * A^-1 B A^-1 (A = J^T J of the weighted residuals) with B the long-run variance (Bartlett)
+ * of the scores J^T r for residuals that are stationary in each channel (serially
+ * correlated residuals; the lag lengthened when the serial-correlation test fires) plus
+ * the angle error propagated through the model (input_draws simulated encoder-error
  * realisations, piecewise constant over each stretch of constant recorded angle).
  *
  * GSL error handler (precondition): pf_identify, pf_id_fisher, the experiment design
@@ -122,7 +123,7 @@ typedef int (*pf_id_starts_fn)(int done, int nstarts, void *user);
 
 enum { PF_ID_JAC_AUTO = 0, /* forward sensitivities if the model offers them, else FD */
        PF_ID_JAC_FD = 1 }; /* central differences */
-enum { PF_ID_COV_ROBUST = 0,  /* sandwich: Newey-West + propagated angle error (default) */
+enum { PF_ID_COV_ROBUST = 0,  /* sandwich: stationary HAC + propagated angle error (default) */
        PF_ID_COV_CLASSIC = 1 }; /* s^2 (J^T J)^-1: white noise, exact input assumed */
 
 typedef struct pf_id_options {
@@ -185,7 +186,9 @@ typedef struct pf_id_options {
   int cov_method;        /* PF_ID_COV_ROBUST (default) or PF_ID_COV_CLASSIC */
   int input_draws;       /* simulated angle-error realisations for the covariance, default
                             32 (0 = none); fixed seeds: deterministic */
-  int hac_lag;           /* Newey-West lag in samples; 0 (default) = 4 (T/100)^(2/9) */
+  int hac_lag;           /* HAC (Bartlett) lag in samples; 0 (default) = 4 (T/100)^(2/9),
+                            lengthened to the residuals' correlation time when the
+                            serial-correlation test fires (docs/identify.md) */
   double misfit_alpha;   /* false-alarm rate of each misfit test, default 1e-3 */
   double autocorr_limit; /* |lag-1 autocorrelation| of the residuals beyond what the angle
                             error explains that warns, def. 0.2 */
@@ -348,7 +351,7 @@ typedef struct pf_id_result {
   /* uncertainty details */
   int cov_method;               /* PF_ID_COV_* used */
   double se_classic[PF_ID_MAXP];/* s^2 (J^T J)^-1 standard errors, SI, for comparison */
-  int hac_lag;                  /* Newey-West lag used (0 with CLASSIC) */
+  int hac_lag;                  /* longest HAC lag used (0 with CLASSIC) */
   int input_draws;              /* angle-error realisations used (0: none / unknown) */
   double input_var_share[PF_ID_MAXP]; /* share of each variance due to the angle error */
   int slow_motion;              /* 1: no run changes the angle faster than 100 deg/s */
