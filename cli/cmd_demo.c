@@ -39,7 +39,8 @@ static void help(void) {
          "               synthesis with 40 generations instead of 120\n"
          "  -q, --quiet  errors only\n"
          "  -h, --help   this text\n\n"
-         "All reports and the index DIR/README.md are written together at the end: a part\n"
+         "All reports and the index DIR/README.md are written together at the end (an existing\n"
+         "DIR/README.md that is not an earlier demo's index is refused, never replaced): a part\n"
          "that fails stops the demo, and DIR is left as it was (exit 1; SIGINT/SIGTERM: 130/143).\n");
 }
 
@@ -77,6 +78,18 @@ static int write_index(FILE *f, void *user) {
                "generations. Run `pamfinger demo` without `--quick` for the full examples.\n\n");
   for (int i = 0; i < x->np; i++) fprintf(f, "- [%s](%s/report.md)\n", x->parts[i].name, x->parts[i].dir);
   return PF_OK;
+}
+
+/* 1 if `path` may be replaced by the index: absent, or an index of an earlier demo (its
+ * first line). Anything else is the user's file (`--out .` in a repository would replace
+ * its README.md, `--out DIR` equal to --data the data's README.md): never overwritten. */
+static int index_replaceable(const char *path) {
+  FILE *f = fopen(path, "r");
+  if (!f) return !cli_exists(path);
+  char line[32] = "";
+  const int ok = fgets(line, sizeof line, f) && !strcmp(line, "# pamfinger demo\n");
+  fclose(f);
+  return ok;
 }
 
 /* One demo: its paths, its output set, the parts run so far and the directories it
@@ -240,26 +253,20 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   cli_init(&c, "demo", outer);
   const char *out = NULL, *data = NULL; /* defaults out/ and datasets/ after the options */
   int quick = 0;
-  static const struct option opts[] = {{"out", required_argument, 0, 'o'},
-                                       {"data", required_argument, 0, 'd'},
-                                       {"quick", no_argument, 0, 'Q'},
-                                       {"quiet", no_argument, 0, 'q'},
-                                       {"help", no_argument, 0, 'h'},
-                                       {0, 0, 0, 0}};
-  int ch;
-  optind = 1;
-  opterr = 0;
-  while ((ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qh", opts, NULL)) != -1) {
+  static const struct option opts[] = {
+      {"out", required_argument, 0, 'o'},   {"data", required_argument, 0, 'd'},
+      {"quick", no_argument, 0, 'Q'},       CLI_OPTS_QUIET_HELP, {0, 0, 0, 0}};
+  cli_getopt g;
+  cli_getopt_init(&g, &c, argc, argv, opts);
+  for (int ch; (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'o': if (cli_once(&c, &out, opts, ch)) return CLI_USAGE; break;
     case 'd': if (cli_once(&c, &data, opts, ch)) return CLI_USAGE; break;
     case 'Q': quick = 1; break;
-    case 'q': c.quiet = 1; break;
-    case 'h': help(); return CLI_OK;
-    default: return cli_option_error(&c, ch, argc, argv, opts);
     }
   }
-  if (optind < argc) return cli_usage_error(&c, "unexpected argument '%s'", argv[optind]);
+  if (g.help) help();
+  if (g.help || g.rc) return g.rc;
   if (!out) out = "out";
   if (!data) data = "datasets";
   demo_run d;
@@ -275,6 +282,9 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   if (d.dp.nomem) cli_error(&c, "out of memory");
   else if (!cli_exists(in_free) || !cli_exists(table1))
     cli_error(&c, "cannot find the shipped data in '%s' (run from the repository root or pass --data DIR)", data);
+  else if (!index_replaceable(idx))
+    cli_error(&c, "%s exists and is not the index of an earlier demo (it does not start with "
+                  "'# pamfinger demo'): refusing to overwrite it; give another --out DIR", idx);
   else if (mkdir(out, 0777) != 0 && errno != EEXIST)
     cli_error(&c, "cannot create %s: %s", out, strerror(errno));
   else if ((d.os = cli_outputs_begin(&c)) && (idx_st = cli_outputs_file(&c, d.os, "--out", idx)))

@@ -22,6 +22,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Phalanx lengths of --finger and --finger-set rows are in (0, FINGER_MAX_MM) mm: a human
+ * finger's are tens of mm; a larger number is a unit slip (m or um), not a finger. */
+#define FINGER_MAX_MM 1000.0
 
 /* all != 0: `synthesize --help` (every sub-command); 0: finger/evaluate --help (only what
  * they take; path has its own help). */
@@ -50,7 +53,8 @@ static void help(int all) {
       "enforced margin < 0) has its printout, summary (feasible,0) and report written and\n"
       "exits 1, naming the worst violated constraint: exit 0 means the design does its job.\n\n"
       "finger/evaluate options (see docs/synthesis.md):\n"
-      "  --finger P,M,D        phalanx lengths in mm (proximal, middle, distal incl. pulp)\n"
+      "  --finger P,M,D        phalanx lengths in mm (proximal, middle, distal incl. pulp),\n"
+      "                        each in (0, 1000)\n"
       "  --finger-set F:ROW    a row of datasets/fingers.csv, e.g. datasets/fingers.csv:index_p95\n"
       "  --base P.ini          parameters that are not designed (default: Table 1); its linkage\n"
       "                        is the reference device of the tracking target\n"
@@ -220,9 +224,9 @@ static int read_finger_set(const cli_ctx *c, const char *spec, pf_finger *f, cha
       rc = cli_error(c, "%s", err.msg);
       goto out;
     }
-    if (!(v[k] > 0 && v[k] < 1000)) {
-      rc = cli_error(c, "%s:%d:%d: %s = %g of row '%s' must be in (0, 1000) mm", path, t.line[hit], col[k] + 1,
-                     need[k], v[k], row);
+    if (!(v[k] > 0 && v[k] < FINGER_MAX_MM)) {
+      rc = cli_error(c, "%s:%d:%d: %s = %g of row '%s' must be in (0, %g) mm", path, t.line[hit], col[k] + 1,
+                     need[k], v[k], row, FINGER_MAX_MM);
       goto out;
     }
   }
@@ -322,17 +326,17 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
       {"min-sweep", 1, 0, 'W'}, {"mu-range", 1, 0, 'U'}, {"force-req", 1, 0, 'R'},
       {"p-max", 1, 0, 'X'}, {"dorsal-clearance", 1, 0, 'D'}, {"pip-ratio", 1, 0, 'k'},
       {"mcp-range", 1, 0, 'Q'}, {"out", 1, 0, 'o'}, {"input-out", 1, 0, 'N'},
-      {"report", 1, 0, 'r'}, {"summary", 1, 0, 'S'}, {"quiet", 0, 0, 'q'},
-      {"verbose", 0, 0, 'v'}, {"help", 0, 0, 'h'}, {"finger-radius", 1, 0, 'G'},
+      {"report", 1, 0, 'r'}, {"summary", 1, 0, 'S'}, CLI_OPTS_QUIET_VERBOSE_HELP,
+      {"finger-radius", 1, 0, 'G'},
       {"interference-clearance", 1, 0, 'I'}, {"placement", 1, 0, 'L'}, {"pad", 1, 0, 'A'},
       {"dorsal-rule", 1, 0, 'd'}, {"hinge-exempt", 1, 0, 'H'}, {"hand-plane", 1, 0, 'P'},
       {"posture-band", 1, 0, 'Y'}, {"rmse-target", 1, 0, 'T'}, {"dir-max", 1, 0, 'Z'},
       {"coupler-min", 1, 0, 'C'}, {"kf-min", 1, 0, 'K'}, {0, 0, 0, 0}};
   const double inf = HUGE_VAL;
-  int ch, r = CLI_OK;
-  optind = 1;
-  opterr = 0;
-  while (r == CLI_OK && (ch = getopt_long(argc, argv, CLI_GETOPT_SHORT "qvh", opts, NULL)) != -1) {
+  int r = CLI_OK;
+  cli_getopt g;
+  cli_getopt_init(&g, c, argc, argv, opts);
+  for (int ch; r == CLI_OK && (ch = cli_getopt_next(&g));) {
     switch (ch) {
     case 'f': r = cli_once(c, &a->fspec, opts, ch); break;
     case 'F': r = cli_once(c, &a->fset, opts, ch); break;
@@ -379,14 +383,11 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
     case 'N': r = cli_once(c, &a->inout, opts, ch); break;
     case 'r': r = cli_once(c, &a->rep, opts, ch); break;
     case 'S': r = cli_once(c, &a->sum, opts, ch); break;
-    case 'q': c->quiet = 1; c->tty = 0; break;
-    case 'v': c->verbose = 1; break;
-    case 'h': help(0); return -1;
-    default: r = cli_option_error(c, ch, argc, argv, opts); break;
     }
   }
-  if (r == CLI_OK && optind < argc) r = cli_usage_error(c, "unexpected argument '%s'", argv[optind]);
-  return r;
+  if (r != CLI_OK) return r;
+  if (g.help) help(0);
+  return g.help ? -1 : g.rc;
 }
 
 /* The finger of the command line; label describes it. */
@@ -394,9 +395,11 @@ static int syn_finger(cli_ctx *c, const syn_args *a, pf_finger *fg, char *label,
   pf_finger_default(fg);
   if (a->fspec) {
     double v[3];
-    if (cli_parse_doubles(a->fspec, ',', v, 3) ||
-        !(v[0] > 0 && v[1] > 0 && v[2] > 0) || !isfinite(v[0] + v[1] + v[2]))
-      return cli_usage_error(c, "--finger %s: expected three positive lengths in mm, e.g. 40,25,20", a->fspec);
+    int ok = !cli_parse_doubles(a->fspec, ',', v, 3);
+    for (int k = 0; k < 3 && ok; k++) ok = v[k] > 0 && v[k] < FINGER_MAX_MM; /* as --finger-set */
+    if (!ok)
+      return cli_usage_error(c, "--finger %s: expected three lengths in (0, %g) mm, e.g. 40,25,20", a->fspec,
+                             FINGER_MAX_MM);
     fg->L_p = v[0] * 1e-3;
     fg->L_m = v[1] * 1e-3;
     fg->L_d = v[2] * 1e-3;
