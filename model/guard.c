@@ -21,10 +21,11 @@
  * 100 times tighter; the global error of the pair is proportional to the tolerance (the
  * sweep's runs at 1e-6 and 1e-8 differ by a factor of 100 +/- 30), so the change of F
  * between the two runs estimates the default's error, and 1/99 of it the refined run's.
- * If that is still above the target, a second refinement (another factor of 100)
- * follows; if that does not suffice either, or a refinement cannot finish (step budget),
- * the result carries PF_GUARD_WARN and the CLI prints the cause and the remedy. The most
- * refined trace (and its sensitivities) is returned; pf_sim_stats says what was done.
+ * If that is still above the target, or the refinement cannot finish (step budget), the
+ * result carries PF_GUARD_WARN and the CLI prints the cause and the remedy: a second
+ * refinement (10^4 at defaults) costs about 20 times the first run and made the Sobol
+ * studies of the sensitivity front end 10 times slower, for the few runs that need it.
+ * The refined trace (and its sensitivities) is returned; pf_sim_stats says what was done.
  *
  * Cost where no risk is seen: the linearisations (no extra simulation); the result is
  * bit-identical to the unguarded run. Deterministic: the decision reads only the model,
@@ -50,10 +51,11 @@
  * that missed the target was 0.37 of it (a P loop on a linear interpolant); the reference
  * inputs predict 0.02-0.03 of it. */
 #define PF_GUARD_MARGIN 0.25
-/* Refinement: each refined run divides rtol and atol by this factor, at most this many
- * times, and never below PF_GUARD_TOL_MIN (steps of ~45 ulp of t underflow there). */
+/* Refinement: the refined run divides rtol and atol by this factor (PF_GUARD_LEVELS
+ * times at most; see the file comment), never below PF_GUARD_TOL_MIN (steps of ~45 ulp
+ * of t underflow there). */
 #define PF_GUARD_FACTOR 100.0
-#define PF_GUARD_LEVELS 2
+#define PF_GUARD_LEVELS 1
 #define PF_GUARD_TOL_MIN 1e-12
 /* A 1 V margin beyond a valve limit puts the reconstructed command on the saturated
  * branch the trace shows (only the branch matters to the Jacobian). */

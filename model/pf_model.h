@@ -354,8 +354,8 @@ typedef struct pf_sim_stats {
   /* The accuracy guard (docs/model.md section 9): after the run at the set tolerances,
    * the linearised closed loop at a few samples predicts how much the solver's local
    * errors add up in F; where that may exceed the contract (PF_GUARD_TARGET_ATOL times
-   * solver.atol newtons), the run is repeated at tolerances 100x and, if still needed,
-   * 10^4x tighter, and the most refined trace is returned. The other members describe the
+   * solver.atol newtons), the run is repeated at tolerances 100x tighter and that trace is
+   * returned (PF_GUARD_WARN if its estimated error is still above the target). The other members describe the
    * run returned. */
   int guard;               /* PF_GUARD_* bits, 0 when the guard saw no risk */
   double guard_decay_per_s; /* slowest decay rate of the linearised closed loop over the
