@@ -201,6 +201,12 @@ static inline char *pf__trim(char *s) {
  * ferror), -2 out of memory. Shared by the run, table and parameter readers. */
 ssize_t pf__getline(char **buf, size_t *cap, FILE *f);
 
+/* Eigenvalues wr + i wi (length n) of the n x n row-major matrix a, n <= PF_EIG_MAX
+ * (eig.c; a is overwritten). Complex pairs are adjacent, the positive imaginary part
+ * first. 0, or -1 for n out of range, a non-finite entry or no convergence. */
+#define PF_EIG_MAX 8
+int pf__eig_small(double *a, int n, double *wr, double *wi);
+
 /* Test and benchmark hooks (not public API: a user has no reason to call them).
  * pf_flow / pf_flow_phi: the flow and phi with the model's cached constants (the same
  * numbers as the public pf_flow_rate / pf_flow_phi_at of a pf_params).
