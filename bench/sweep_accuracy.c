@@ -30,6 +30,7 @@
 #include "model_internal.h" /* pf_sim_set_exact_kinematics */
 #include "pf_math.h"
 #include "pf_random.h"
+#include "../tests/model/plant_draw.h" /* test_accuracy.c's plant draw */
 
 #include <math.h>
 #include <stdio.h>
@@ -129,24 +130,6 @@ static size_t make_input(pf_rng *r, int kind, double fs, double dur, double *t, 
   return n;
 }
 
-/* test_accuracy.c's draw of every plant parameter around Table 1 (factor ranges), with
- * the ranges widened by `wide` in log space. */
-static void draw_plant(pf_rng *r, pf_params *p, double wide) {
-  struct { double *v; double lo, hi; } rel[] = {
-      {&p->muscle.E, 0.5, 2.0},        {&p->muscle.n_i, 0.9, 1.1},   {&p->muscle.s_i, 0.7, 1.4},
-      {&p->muscle.r_i, 0.8, 1.25},     {&p->muscle.l_i, 0.97, 1.03}, {&p->muscle.h, 0.99, 1.01},
-      {&p->muscle.l0, 0.995, 1.005},   {&p->spring.k_m, 0.5, 2.0},   {&p->spring.F_m0, 0.7, 1.3},
-      {&p->spring.C_att1, 0.97, 1.03}, {&p->valve.K_V, 0.8, 1.25},   {&p->valve.zeta, 0.7, 1.5},
-      {&p->valve.omega_n, 0.7, 1.5},   {&p->flow.C, 0.5, 2.0},       {&p->flow.b, 0.5, 1.3},
-      {&p->object.K_obj, 0.5, 3.0},    {&p->linkage.m_c, 0.3, 2.0},  {&p->linkage.l1, 0.99, 1.01},
-      {&p->linkage.l4, 0.99, 1.01},    {&p->linkage.h0, 0.9, 1.1},   {&p->linkage.hx1, 0.9, 1.1},
-      {&p->linkage.d2, 0.8, 1.2},      {&p->linkage.g2, 0.8, 1.2},   {&p->environment.T, 0.95, 1.05},
-  };
-  for (size_t k = 0; k < sizeof rel / sizeof rel[0]; k++)
-    *rel[k].v *= lurand(r, pow(rel[k].lo, wide), pow(rel[k].hi, wide));
-  if (p->flow.b >= 0.95) p->flow.b = 0.95;
-}
-
 /* The controller by type: 0 P, 1 PI, 2 PID (Ki_lo..Ki_hi log-uniform). */
 static void draw_ctl(pf_rng *r, pf_params *p, int ctl, double Ki_lo, double Ki_hi) {
   p->controller.Kp = lurand(r, 0.1, 0.5);
@@ -170,7 +153,7 @@ static void draw_case(pf_rng *r, int cat, draw *d) {
   d->fs = rates[pf_rng_below(r, 4)];
   d->dur = 2.0;
   d->replay = 0;
-  draw_plant(r, p, cat == 18 ? 3.0 : 1.0);
+  pf_draw_plant(r, p, cat == 18 ? 3.0 : 1.0);
   draw_ctl(r, p, d->ctl, 0.15, 12.0);
   p->muscle.p_mu0 = urand(r, 0, 1) < 0.3 ? urand(r, 0, 3e4) : 0.0;
   p->linkage.tendon = urand(r, 0, 1) < 0.35 ? PF_TENDON_BILATERAL : PF_TENDON_UNILATERAL;

@@ -22,6 +22,7 @@
 #include "pf_math.h"
 #include "pf_random.h"
 #include "../pf_test.h"
+#include "plant_draw.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -100,17 +101,7 @@ static void draw_high(pf_params *p) {
 static void draw_params(pf_params *p, int ctl) {
   pf_default_params(p);
   p->object.alpha_contact = PF_DEG2RAD(20);
-  struct { double *v; double lo, hi; } rel[] = {
-      {&p->muscle.E, 0.5, 2.0},        {&p->muscle.n_i, 0.9, 1.1},   {&p->muscle.s_i, 0.7, 1.4},
-      {&p->muscle.r_i, 0.8, 1.25},     {&p->muscle.l_i, 0.97, 1.03}, {&p->muscle.h, 0.99, 1.01},
-      {&p->muscle.l0, 0.995, 1.005},   {&p->spring.k_m, 0.5, 2.0},   {&p->spring.F_m0, 0.7, 1.3},
-      {&p->spring.C_att1, 0.97, 1.03}, {&p->valve.K_V, 0.8, 1.25},   {&p->valve.zeta, 0.7, 1.5},
-      {&p->valve.omega_n, 0.7, 1.5},   {&p->flow.C, 0.5, 2.0},       {&p->flow.b, 0.5, 1.3},
-      {&p->object.K_obj, 0.5, 3.0},    {&p->linkage.m_c, 0.3, 2.0},  {&p->linkage.l1, 0.99, 1.01},
-      {&p->linkage.l4, 0.99, 1.01},    {&p->linkage.h0, 0.9, 1.1},   {&p->linkage.hx1, 0.9, 1.1},
-      {&p->linkage.d2, 0.8, 1.2},      {&p->linkage.g2, 0.8, 1.2},   {&p->environment.T, 0.95, 1.05},
-  };
-  for (size_t k = 0; k < sizeof rel / sizeof rel[0]; k++) *rel[k].v *= lurand(rel[k].lo, rel[k].hi);
+  pf_draw_plant(&rng, p, 1.0); /* the family shared with bench/sweep_accuracy */
   p->muscle.p_mu0 = urand(0, 1) < 0.3 ? urand(0, 3e4) : 0.0;
   p->controller.Kp = lurand(0.1, 0.5);
   if (ctl >= 1) /* ordinary and strong integral gains (the strong ones slide) */
