@@ -238,6 +238,7 @@ static void report(const study *S, int verbose) {
   int fits = 0, failed = 0, warn = 0, mis[3] = {0}, nonlin = 0, rse = 0, bound = 0;
   int hit[PF_ID_MAXP] = {0}, hitc[PF_ID_MAXP] = {0};
   double z2[PF_ID_MAXP] = {0}, zm[PF_ID_MAXP] = {0}, wall = 0;
+  int nz[PF_ID_MAXP] = {0}; /* finite z per parameter (no covariance: NaN, left out) */
   for (int r = 0; r < S->n; r++) {
     if (verbose || S->st[r])
       printf("  rec %2d: %s", r, S->st[r] ? "ERROR " : pf_id_verdict_name(S->verdict[r]));
@@ -258,7 +259,7 @@ static void report(const study *S, int verbose) {
       const int ok = S->verdict[r] != PF_ID_VERDICT_FAILED;
       hit[j] += ok && fabs(S->z[r][j]) <= t;
       hitc[j] += ok && fabs(S->zc[r][j]) <= t;
-      if (isfinite(S->z[r][j])) z2[j] += S->z[r][j] * S->z[r][j], zm[j] += S->z[r][j];
+      if (isfinite(S->z[r][j])) z2[j] += S->z[r][j] * S->z[r][j], zm[j] += S->z[r][j], nz[j]++;
     }
     if (verbose) {
       printf(" s2 %.4f (exp %.4f) lag1 %.3f (exp %.3f) misfit %d  z:", S->s2[r], S->s2e[r], S->lag1[r],
@@ -276,7 +277,7 @@ static void report(const study *S, int verbose) {
   printf("%-14s %8s %8s %8s %8s\n", "parameter", "robust", "classic", "rms z", "mean z");
   for (int j = 0; j < S->np; j++)
     printf("%-14s %5d/%-2d %5d/%-2d %8.2f %8.2f\n", pf_param_info(S->idx[j])->name, hit[j], S->n,
-           hitc[j], S->n, fits ? sqrt(z2[j] / fits) : NAN, fits ? zm[j] / fits : NAN);
+           hitc[j], S->n, nz[j] ? sqrt(z2[j] / nz[j]) : NAN, nz[j] ? zm[j] / nz[j] : NAN);
 }
 
 int main(int argc, char **argv) {

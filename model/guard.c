@@ -51,11 +51,9 @@
  * that missed the target was 0.37 of it (a P loop on a linear interpolant); the reference
  * inputs predict 0.02-0.03 of it. */
 #define PF_GUARD_MARGIN 0.25
-/* Refinement: the refined run divides rtol and atol by this factor (PF_GUARD_LEVELS
- * times at most; see the file comment), never below PF_GUARD_TOL_MIN (steps of ~45 ulp
- * of t underflow there). */
+/* Refinement: the refined run divides rtol and atol by this factor (once; see the file
+ * comment), never below PF_GUARD_TOL_MIN (steps of ~45 ulp of t underflow there). */
 #define PF_GUARD_FACTOR 100.0
-#define PF_GUARD_LEVELS 1
 #define PF_GUARD_TOL_MIN 1e-12
 /* A 1 V margin beyond a valve limit puts the reconstructed command on the saturated
  * branch the trace shows (only the branch matters to the Jacobian). */
@@ -223,10 +221,13 @@ static void tightened(const pf_model *m, double f, pf_model *mt) {
   mt->p.solver.atol /= f;
 }
 
-/* The refinement runs (the first run's trace is in s). */
+/* The refinement run (the first run's trace is in s): its guard fields into g. */
 static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
   const size_t n = s->n;
-  const double target = PF_GUARD_TARGET_ATOL * m->p.solver.atol;
+  if (m->p.solver.rtol / PF_GUARD_FACTOR < PF_GUARD_TOL_MIN) {
+    g->guard |= PF_GUARD_WARN;
+    return PF_OK;
+  }
   if (s->guard_cap < n) {
     double *b = realloc(s->guard_F, n * sizeof *b);
     if (!b) return pf_seterr(err, PF_ERR_NOMEM, "accuracy guard: out of memory for %zu samples", n);
@@ -234,48 +235,31 @@ static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error 
     s->guard_cap = n;
   }
   memcpy(s->guard_F, s->tr.F_N, n * sizeof(double));
-  double f = 1.0;
-  long evals = 0;
-  for (int level = 1; level <= PF_GUARD_LEVELS; level++) {
-    pf_model mt;
-    if (m->p.solver.rtol / (f * PF_GUARD_FACTOR) < PF_GUARD_TOL_MIN) {
-      g->guard |= PF_GUARD_WARN;
-      break;
-    }
-    const long ev_prev = s->st.rhs_evals;
-    tightened(m, f * PF_GUARD_FACTOR, &mt);
-    pf_error e2;
-    const pf_status st = pf__sim_run(&mt, s, &e2);
-    if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
-      if (err) *err = e2;
-      return st;
-    }
-    if (st != PF_OK) { /* restore the last run that completed (the same numbers again) */
-      tightened(m, f, &mt);
-      g->guard |= PF_GUARD_WARN | PF_GUARD_BUDGET;
-      evals += ev_prev;
-      const pf_status st2 = pf__sim_run(&mt, s, err);
-      if (st2 != PF_OK) return st2;
-      break;
-    }
-    evals += ev_prev;
-    f *= PF_GUARD_FACTOR;
-    g->guard |= PF_GUARD_REFINED;
-    g->guard_rtol = mt.p.solver.rtol;
-    g->guard_change_N = max_change(s->guard_F, s->tr.F_N, n);
-    g->guard_error_N = g->guard_change_N / (PF_GUARD_FACTOR - 1.0);
-    if (g->guard_error_N <= target) break;
-    if (level == PF_GUARD_LEVELS) g->guard |= PF_GUARD_WARN;
-    memcpy(s->guard_F, s->tr.F_N, n * sizeof(double));
+  g->guard_evals = s->st.rhs_evals; /* the first run's, not returned */
+  pf_model mt;
+  tightened(m, PF_GUARD_FACTOR, &mt);
+  pf_error e2;
+  const pf_status st = pf__sim_run(&mt, s, &e2);
+  if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
+    if (err) *err = e2;
+    return st;
   }
-  g->guard_evals = evals;
+  if (st != PF_OK) { /* restore the first run (the same numbers again) */
+    g->guard |= PF_GUARD_WARN | PF_GUARD_BUDGET;
+    return pf__sim_run(m, s, err);
+  }
+  g->guard |= PF_GUARD_REFINED;
+  g->guard_rtol = mt.p.solver.rtol;
+  g->guard_change_N = max_change(s->guard_F, s->tr.F_N, n);
+  g->guard_error_N = g->guard_change_N / (PF_GUARD_FACTOR - 1.0);
+  if (g->guard_error_N > PF_GUARD_TARGET_ATOL * m->p.solver.atol) g->guard |= PF_GUARD_WARN;
   return PF_OK;
 }
 
 pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   pf_status st = pf__sim_run(m, s, err);
   if (st != PF_OK) return st;
-  pf_sim_stats g = s->st;
+  pf_sim_stats g = {0}; /* only its guard_* members are used */
   const double mem = trace_memory(m, s, &g.guard_decay_per_s);
   g.guard_predicted_N = predicted_error(m, s, mem);
   g.guard_rtol = m->p.solver.rtol;
@@ -284,10 +268,14 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
     if (s->guard_off) g.guard |= PF_GUARD_WARN;
     else if ((st = refine(m, s, &g, err)) != PF_OK) return st;
   }
-  const pf_sim_stats run = s->st; /* the run returned */
-  s->st = g;
-  s->st.rhs_evals = run.rhs_evals; s->st.steps = run.steps; s->st.rejected = run.rejected;
-  s->st.kinks = run.kinks; s->st.slides = run.slides; s->st.slide_s = run.slide_s;
+  /* the run returned keeps its own statistics; the guard's are added */
+  s->st.guard = g.guard;
+  s->st.guard_decay_per_s = g.guard_decay_per_s;
+  s->st.guard_predicted_N = g.guard_predicted_N;
+  s->st.guard_rtol = g.guard_rtol;
+  s->st.guard_change_N = g.guard_change_N;
+  s->st.guard_error_N = g.guard_error_N;
+  s->st.guard_evals = g.guard_evals;
   return PF_OK;
 }
 

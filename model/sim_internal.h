@@ -233,10 +233,10 @@ typedef struct ctx {
 pf_status pf__slide_eval(ctx *c, double t, const double *y, double *dy, const double *S, double *dS,
                          double *g);
 pf_status pf__slide_project(ctx *c, double t, double *y, double *S, pf__slide_obs *o);
-/* The side (-1 V_min, +1 V_max) on which (t, y) slides, with lambda (may be NULL), or
+/* The side (-1 V_min, +1 V_max) on which (t, y) slides, or
  * 0 (also where the plant cannot be evaluated); (t, y) must be close enough to the
  * limit that holding V_ref there moves the valve pressure by at most dp_tol (Pa). */
-int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *lambda);
+int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol);
 /* The jump of z_I's sensitivities (S, np blocks of NY) where the command at (t, y), just
  * past a valve limit, crossed it without sliding and the anti-windup switch changed
  * z_I's rate there (frozen <-> integrating). PF_OK or a status recorded in c. */

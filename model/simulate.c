@@ -1087,7 +1087,7 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
     c->slide = 0;
   } else {
     if (!near) return PF_OK;
-    if (!(c->slide = pf__slide_entry(c, R->t, R->y, dp_tol, NULL))) /* no sliding: a crossing? */
+    if (!(c->slide = pf__slide_entry(c, R->t, R->y, dp_tol))) /* no sliding: a crossing? */
       return near == 2 && R->nS && pf__freeze_jump(c, R->t, R->y, R->S) != PF_OK ? fail_msg(c, err) : PF_OK;
     s->st.slides++;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, NULL) != PF_OK) return fail_msg(c, err);

@@ -126,7 +126,7 @@ pf_status pf__slide_eval(ctx *c, double t, const double *y, double *dy, const do
   return PF_OK;
 }
 
-int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *lambda) {
+int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol) {
   const pf_params *p = &c->m->p;
   if (c->s->has_vref || p->controller.Ki == 0.0) return 0;
   lin L;
@@ -144,7 +144,6 @@ int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol, double *la
   const double vl = sigma < 0 ? p->valve.V_min : p->valve.V_max, du = fabs(L.u - vl);
   const double rate = sigma * (L.u - vl) > 0.0 ? h0 : h1, dt = du / rate, wdt = p->valve.omega_n * dt;
   if (!(0.5 * p->valve.K_V * du * wdt * wdt <= dp_tol)) return 0;
-  if (lambda) *lambda = h0 / (h0 + h1);
   return sigma;
 }
 
