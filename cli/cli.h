@@ -113,10 +113,6 @@ void cli_summary_add(cli_summary *s, const char *name, double v, const char *uni
  * the display-unit conversion's rounding (pf_format_display, 4 units in the last place). */
 int cli_summary_writer(FILE *f, void *user);
 
-/* Reads exactly n finite decimal numbers (pf_strtod_decimal) separated by sep from text
- * into v, e.g. "40,25,20". 0 on success, -1 otherwise (v is then partly written). */
-int cli_parse_doubles(const char *text, char sep, double *v, int n);
-
 /* Parses "a,b,c" into up to max strings (pointers into buf, which is modified). */
 int cli_split(char *buf, char sep, char **out, int max);
 
@@ -151,10 +147,14 @@ int cli_option_error(const cli_ctx *c, int ch, int argc, char **argv, const stru
  * place in the table is the order an ambiguous abbreviation lists them) and ends with
  * {0, 0, 0, 0}: -q/--quiet (c->quiet, and no progress line), -v/--verbose and -h/--help are handled here,
  * with the short options of the ones the table has. cli_getopt_next returns the next
- * option's val for the caller's switch (optarg set), or 0 when the options are done: then
+ * option's val for the caller's switch (optarg set), or CLI_GETOPT_END (-1, as getopt's
+ * end; never 0, which is a valid val) when the options are done: then
  * g->help = 1 after --help (the caller prints its help and succeeds; later arguments are
  * not read) and g->rc = CLI_USAGE after a usage error it printed (cli_option_error, or an
- * argument that is not an option: "unexpected argument 'X'"), else CLI_OK. */
+ * argument that is not an option: "unexpected argument 'X'"), else CLI_OK. An option
+ * with a flag pointer (getopt_long stores its val there and returns 0) is not returned:
+ * the loop goes on to the next one. */
+#define CLI_GETOPT_END (-1)
 typedef struct cli_getopt {
   cli_ctx *c;
   int argc;
@@ -175,8 +175,9 @@ int cli_getopt_next(cli_getopt *g);
  * empty value ("--input ''") is the usage error "--NAME: empty value". */
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch);
 
-/* Flags of cli_parse_double: the bound itself is excluded. */
-enum { CLI_OPEN_LO = 1, CLI_OPEN_HI = 2 };
+/* Flags of cli_parse_double and cli_parse_numbers: the bound itself is excluded; (lists
+ * only) each pair of numbers ascending. */
+enum { CLI_OPEN_LO = 1, CLI_OPEN_HI = 2, CLI_ASCENDING_PAIRS = 4 };
 /* Whole number in [lo, hi] (decimal, no trailing text, no overflow) into *out. Returns
  * CLI_OK or prints "OPT 'TEXT': expected a whole number from LO to HI" and returns
  * CLI_USAGE. opt names the option in messages ("--starts"). */
@@ -193,9 +194,14 @@ int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double
 #define CLI_THREADS_MAX 256
 /* Whole number 0..CLI_THREADS_MAX into *out, else a usage error naming --threads. */
 int cli_parse_threads(const cli_ctx *c, const char *text, int *out);
-/* "A:B" with both numbers as in cli_parse_double and A < B. */
-int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double lo, double hi,
-                   int flags, double *a, double *b);
+/* The one parser of number lists in an option value: exactly n numbers separated by sep
+ * ("40,25,20", "A:B", "QM0:QM1:QP0:QP1"), each as in cli_parse_double (finite, in [lo, hi]
+ * with the bounds excluded per flags, no trailing text); with CLI_ASCENDING_PAIRS in flags
+ * also v[0] < v[1], v[2] < v[3], ... Else CLI_USAGE after the message "OPT 'TEXT':
+ * expected FORM, finite numbers in RANGE" (form describes the value: "A:B with A < B");
+ * v is then partly written. */
+int cli_parse_numbers(const cli_ctx *c, const char *opt, const char *text, char sep, int n,
+                      const char *form, double lo, double hi, int flags, double *v);
 
 /* ---------------------------------------------------------------- signals and outputs */
 

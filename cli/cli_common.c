@@ -225,19 +225,6 @@ int cli_summary_writer(FILE *f, void *user) {
   return ferror(f) ? PF_ERR_IO : PF_OK;
 }
 
-int cli_parse_doubles(const char *text, char sep, double *v, int n) {
-  const char *p = text;
-  for (int i = 0; i < n; i++) {
-    char *end;
-    errno = 0;
-    v[i] = pf_strtod_decimal(p, &end);
-    if (end == p || errno == ERANGE || !isfinite(v[i])) return -1;
-    if (*end != (i + 1 < n ? sep : '\0')) return -1;
-    p = end + 1;
-  }
-  return 0;
-}
-
 int cli_split(char *buf, char sep, char **out, int max) {
   int n = 0;
   char *s = buf;
@@ -332,25 +319,28 @@ int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double
   return CLI_OK;
 }
 
-int cli_parse_pair(const cli_ctx *c, const char *opt, const char *text, double lo, double hi,
-                   int flags, double *a, double *b) {
-  const char *colon = text ? strchr(text, ':') : NULL;
+int cli_parse_numbers(const cli_ctx *c, const char *opt, const char *text, char sep, int n,
+                      const char *form, double lo, double hi, int flags, double *v) {
+  int ok = text != NULL && n > 0;
+  const char *p = text;
+  for (int i = 0; ok && i < n; i++) {
+    /* field i runs to the next separator (the last one to the end): strict_double on a
+     * copy, so that "1:2x" or "1::2" or a missing field is refused */
+    const char *e = i + 1 < n ? strchr(p, sep) : p + strlen(p);
+    if (!e) { ok = 0; break; }
+    char *field = malloc((size_t)(e - p) + 1);
+    if (!field) return cli_error(c, "out of memory");
+    memcpy(field, p, (size_t)(e - p));
+    field[e - p] = '\0';
+    ok = strict_double(field, &v[i]) && in_range(v[i], lo, hi, flags);
+    free(field);
+    p = e + 1;
+  }
+  for (int i = 0; ok && (flags & CLI_ASCENDING_PAIRS) && i + 1 < n; i += 2) ok = v[i] < v[i + 1];
+  if (ok) return CLI_OK;
   char r[80];
   range_text(lo, hi, flags, r, sizeof r);
-  if (!colon)
-    return cli_usage_error(c, "%s '%s': expected A:B with A < B in %s", opt, text ? text : "", r);
-  char *first = malloc((size_t)(colon - text) + 1);
-  if (!first) return cli_error(c, "out of memory");
-  memcpy(first, text, (size_t)(colon - text));
-  first[colon - text] = '\0';
-  double x, y;
-  const int ok = strict_double(first, &x) && strict_double(colon + 1, &y) &&
-                 in_range(x, lo, hi, flags) && in_range(y, lo, hi, flags) && x < y;
-  free(first);
-  if (!ok) return cli_usage_error(c, "%s '%s': expected A:B, finite numbers in %s with A < B", opt, text, r);
-  *a = x;
-  *b = y;
-  return CLI_OK;
+  return cli_usage_error(c, "%s '%s': expected %s, finite numbers in %s", opt, text ? text : "", form, r);
 }
 
 void cli_warn_vref_range(const cli_ctx *c, const char *path, const pf_run_data *run, const pf_params *p) {
@@ -418,16 +408,19 @@ int cli_getopt_next(cli_getopt *g) {
     const int ch = getopt_long(g->argc, g->argv, g->shorts, g->opts, NULL);
     if (ch == -1) {
       if (optind < g->argc) g->rc = cli_usage_error(g->c, "unexpected argument '%s'", g->argv[optind]);
-      return 0;
+      return CLI_GETOPT_END;
     }
     if (ch == ':' || ch == '?') {
       g->rc = cli_option_error(g->c, ch, g->argc, g->argv, g->opts);
-      return 0;
+      return CLI_GETOPT_END;
     }
-    if (!ch || !strchr(g->shorts + 1, ch)) return ch; /* the caller's option */
+    /* 0: an option with a flag pointer, which getopt_long has already stored; not the end
+     * of the options (the remaining ones must still be read) and nothing for the caller */
+    if (ch == 0) continue;
+    if (!strchr(g->shorts + 1, ch)) return ch; /* the caller's option */
     if (ch == 'h') {
       g->help = 1;
-      return 0;
+      return CLI_GETOPT_END;
     }
     if (ch == 'q') g->c->quiet = 1, g->c->tty = 0;
     else g->c->verbose = 1;

@@ -265,7 +265,7 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
       {"quick", no_argument, 0, 'Q'},       CLI_OPTS_QUIET_HELP, {0, 0, 0, 0}};
   cli_getopt g;
   cli_getopt_init(&g, &c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'o': if (cli_once(&c, &out, opts, ch)) return CLI_USAGE; break;
     case 'd': if (cli_once(&c, &data, opts, ch)) return CLI_USAGE; break;

@@ -217,7 +217,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
   double lo = 0, hi = 0;
   cli_getopt g;
   cli_getopt_init(&g, c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(c, &a->sets, optarg)) return CLI_USAGE; break;
@@ -251,24 +251,12 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'L': if (cli_parse_long(c, "--levels", optarg, 2, PF_DESIGN_MAXLEVELS, &iv)) return CLI_USAGE; a->o.levels = (int)iv; break;
     case 'H': if (parse_qty(c, "--min-hold", optarg, U_TIME, 1e-4, 600, &a->o.min_hold_s)) return CLI_USAGE; break;
     case 'N': if (cli_parse_long(c, "--robust", optarg, 1, 256, &iv)) return CLI_USAGE; a->o.robust = (int)iv; break;
-    case 'B': {
-      char *end;
-      const double f = pf_strtod_decimal(optarg, &end);
-      if (end == optarg || *end || !(f > 1 && f <= 10))
-        return cli_usage_error(c, "--robust-box '%s': expected a factor in (1, 10]", optarg);
-      a->o.robust_factor = f;
+    case 'B':
+      if (cli_parse_double(c, "--robust-box", optarg, 1, 10, CLI_OPEN_LO, &a->o.robust_factor)) return CLI_USAGE;
       a->box_set = 1;
       break;
-    }
     case 'G': if (cli_parse_long(c, "--setpoints", optarg, 1, PF_DESIGN_MAXLEVELS, &iv)) return CLI_USAGE; a->o.setpoints = (int)iv; break;
-    case 'K': {
-      char *end;
-      const double v = pf_strtod_decimal(optarg, &end);
-      if (end == optarg || *end || !(v > 0 && v <= 1))
-        return cli_usage_error(c, "--max-corr '%s': expected a number in (0, 1] (1 = no cap)", optarg);
-      a->o.max_corr = v;
-      break;
-    }
+    case 'K': if (cli_parse_double(c, "--max-corr", optarg, 0, 1, CLI_OPEN_LO, &a->o.max_corr)) return CLI_USAGE; break;
     case 'E': if (cli_parse_long(c, "--evals", optarg, 2, 1000000, &iv)) return CLI_USAGE; a->evals = (int)iv; break;
     case 'c':
       if (a->ncmp >= MAXCMP) return cli_usage_error(c, "at most %d --compare runs", MAXCMP);

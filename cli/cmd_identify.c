@@ -241,7 +241,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
       CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
   cli_getopt g;
   cli_getopt_init(&g, c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     int st = CLI_OK;
     switch (ch) {
     case 'p': if (cli_once(c, &a->pfile, opts, ch)) return CLI_USAGE; break;

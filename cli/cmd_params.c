@@ -33,7 +33,7 @@ int cmd_params(int argc, char **argv, pf_outset *outer) {
       CLI_OPTS_QUIET_HELP, {0, 0, 0, 0}};
   cli_getopt g;
   cli_getopt_init(&g, &c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'p': if (cli_once(&c, &file, opts, ch)) return CLI_USAGE; break;
     case 's': if (cli_sets_add(&c, &sets, optarg)) return CLI_USAGE; break;

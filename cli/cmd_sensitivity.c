@@ -241,7 +241,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
       CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
   cli_getopt g;
   cli_getopt_init(&g, &c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'p': if (cli_once(&c, &pfile, opts, ch)) return CLI_USAGE; break;
     case 'i': if (cli_once(&c, &in, opts, ch)) return CLI_USAGE; break;

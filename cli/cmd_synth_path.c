@@ -250,7 +250,7 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
   long v;
   cli_getopt g;
   cli_getopt_init(&g, c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'P': if (cli_once(c, &a->pts, opts, ch)) return CLI_USAGE; break;
     case 't':

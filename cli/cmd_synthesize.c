@@ -309,12 +309,13 @@ typedef struct syn_args {
   pf_syn_options o;
 } syn_args;
 
-static int parse_band(const cli_ctx *c, const char *t, double v[4]) {
-  if (cli_parse_doubles(t, ':', v, 4) ||
-      !(v[0] < v[1]) || !(v[2] < v[3]))
-    return cli_usage_error(c, "--posture-band '%s': expected QM0:QM1:QP0:QP1 in deg with "
-                              "QM0 < QM1 and QP0 < QP1", t);
-  return CLI_OK;
+/* "A:B" in deg with A < B, each in [lo, hi], into *a, *b. */
+static int parse_range(const cli_ctx *c, const char *opt, const char *t, double lo, double hi, double *a,
+                       double *b) {
+  double v[2];
+  const int r = cli_parse_numbers(c, opt, t, ':', 2, "A:B in deg with A < B", lo, hi, CLI_ASCENDING_PAIRS, v);
+  if (r == CLI_OK) *a = v[0], *b = v[1];
+  return r;
 }
 
 /* Option parsing (getopt_long over argv already shifted past the sub-command). */
@@ -336,7 +337,7 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
   int r = CLI_OK;
   cli_getopt g;
   cli_getopt_init(&g, c, argc, argv, opts);
-  for (int ch; r == CLI_OK && (ch = cli_getopt_next(&g));) {
+  for (int ch; r == CLI_OK && (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'f': r = cli_once(c, &a->fspec, opts, ch); break;
     case 'F': r = cli_once(c, &a->fset, opts, ch); break;
@@ -365,8 +366,16 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
     case 'I': r = cli_parse_double(c, "--interference-clearance", optarg, 0, 100, 0, &a->iclear); break;
     case 'A': r = cli_parse_double(c, "--pad", optarg, 0, 200, 0, &a->pad); break;
     case 'H': r = cli_parse_double(c, "--hinge-exempt", optarg, 0, 200, 0, &a->hex); break;
-    case 'P': r = cli_parse_pair(c, "--hand-plane", optarg, -inf, inf, 0, &a->hand_deg, &a->hand_mm); break;
-    case 'Y': r = parse_band(c, optarg, a->band_v); a->band = 1; break;
+    case 'P': { /* an angle and an offset: no order between them (0:0 is the default) */
+      double v[2];
+      r = cli_parse_numbers(c, "--hand-plane", optarg, ':', 2, "DEG:MM", -inf, inf, 0, v);
+      a->hand_deg = v[0], a->hand_mm = v[1];
+    } break;
+    case 'Y':
+      r = cli_parse_numbers(c, "--posture-band", optarg, ':', 4, "QM0:QM1:QP0:QP1 in deg with QM0 < QM1 and "
+                            "QP0 < QP1", -180, 180, CLI_ASCENDING_PAIRS, a->band_v);
+      a->band = 1;
+      break;
     case 'T': r = cli_parse_double(c, "--rmse-target", optarg, 0, 1e3, CLI_OPEN_LO, &a->rmse); break;
     case 'Z': r = cli_parse_double(c, "--dir-max", optarg, 0, 180, CLI_OPEN_LO, &a->dirmax); break;
     case 'C': r = cli_parse_double(c, "--coupler-min", optarg, 0, 1e3, 0, &a->cmin); break;
@@ -377,8 +386,8 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
       else r = cli_usage_error(c, "--dorsal-rule must be side or off");
       break;
     case 'k': r = cli_parse_double(c, "--pip-ratio", optarg, 0, 10, 0, &a->k); break;
-    case 'U': r = cli_parse_pair(c, "--mu-range", optarg, 0, 180, 0, &a->mu0, &a->mu1); break;
-    case 'Q': r = cli_parse_pair(c, "--mcp-range", optarg, -180, 180, 0, &a->q0, &a->q1); break;
+    case 'U': r = parse_range(c, "--mu-range", optarg, 0, 180, &a->mu0, &a->mu1); break;
+    case 'Q': r = parse_range(c, "--mcp-range", optarg, -180, 180, &a->q0, &a->q1); break;
     case 'o': r = cli_once(c, &a->out, opts, ch); break;
     case 'N': r = cli_once(c, &a->inout, opts, ch); break;
     case 'r': r = cli_once(c, &a->rep, opts, ch); break;
@@ -394,12 +403,10 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
 static int syn_finger(cli_ctx *c, const syn_args *a, pf_finger *fg, char *label, size_t ll) {
   pf_finger_default(fg);
   if (a->fspec) {
-    double v[3];
-    int ok = !cli_parse_doubles(a->fspec, ',', v, 3);
-    for (int k = 0; k < 3 && ok; k++) ok = v[k] > 0 && v[k] < FINGER_MAX_MM; /* as --finger-set */
-    if (!ok)
-      return cli_usage_error(c, "--finger %s: expected three lengths in (0, %g) mm, e.g. 40,25,20", a->fspec,
-                             FINGER_MAX_MM);
+    double v[3]; /* the range of --finger-set */
+    if (cli_parse_numbers(c, "--finger", a->fspec, ',', 3, "three lengths P,M,D in mm, e.g. 40,25,20", 0,
+                          FINGER_MAX_MM, CLI_OPEN_LO | CLI_OPEN_HI, v) != CLI_OK)
+      return CLI_USAGE;
     fg->L_p = v[0] * 1e-3;
     fg->L_m = v[1] * 1e-3;
     fg->L_d = v[2] * 1e-3;

@@ -57,6 +57,9 @@ static char *read_link(const char *path, size_t hint) {
 
 pf_status pf_output_resolve(const char *path, char **real_out, int *direct, pf_error *err) {
   if (!path || !path[0]) return pf_seterr(err, PF_ERR_INVALID, "empty output path");
+  /* "out.csv/" names a directory whatever exists (else: "cannot create a temporary file") */
+  if (path[strlen(path) - 1] == '/')
+    return pf_seterr(err, PF_ERR_INVALID, "%s: ends in '/', a directory name; expected a file name", path);
   char *cur = dupstr(path);
   if (!cur) return pf_seterr(err, PF_ERR_NOMEM, "%s: out of memory", path);
   *direct = 0;
@@ -429,15 +432,19 @@ pf_status pf_outset_dir(pf_outset *os, const char *dir, const char **stage, pf_e
     free(first);
     return st2;
   }
-  for (int i = 0; i < os->n; i++)
-    if (os->it[i].is_dir && strcmp(os->it[i].path, dir) == 0) {
-      free(anc);
-      free(first);
-      return pf_seterr(err, PF_ERR_INVALID, "%s: is already an output directory of this run", dir);
-    }
+  /* by canonical name: "rep", "rep/" and "./rep" are one directory */
+  char *cd = canon_dir(dir);
+  const char *twice = cd ? dir_named(os, cd) : NULL;
+  if (twice) {
+    const int st2 = pf_seterr(err, PF_ERR_INVALID, "%s: is already an output directory of this run (%s)", dir,
+                              twice);
+    free(cd);
+    free(anc);
+    free(first);
+    return st2;
+  }
   /* an output file of the same name (--out X --report X) would meet the directory at
    * commit, after all the work: refused now */
-  char *cd = canon_dir(dir);
   for (int i = 0; cd && i < os->n; i++) {
     if (os->it[i].is_dir) continue;
     char *cf = canon_name(os->it[i].real);

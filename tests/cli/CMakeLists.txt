@@ -11,3 +11,8 @@ foreach(script ${PF_CLI_TESTS})
   set_tests_properties(${tname} PROPERTIES WORKING_DIRECTORY ${work} TIMEOUT 600
                        SKIP_RETURN_CODE 77)
 endforeach()
+# The option helpers of the binary (cli/cli_common.c, private to it) tested directly.
+add_executable(test_cli_options test_cli_options.c ${CMAKE_SOURCE_DIR}/cli/cli_common.c)
+target_include_directories(test_cli_options PRIVATE ${CMAKE_SOURCE_DIR}/cli ${CMAKE_SOURCE_DIR}/tests)
+target_link_libraries(test_cli_options PRIVATE pf_model)
+add_test(NAME cli_options COMMAND test_cli_options)

@@ -1,6 +1,10 @@
 # lib.sh: helpers shared by the CLI test scripts (sourced, not a test itself).
 # fail MSG...            record a failure
 # expect CODE SUB -- CMD run CMD; its exit code must be CODE and stderr contain SUB
+# sigint_long PID GLOB WHAT  once GLOB exists (the run has staged its outputs; ~10 s at
+#                        most), SIGINT to the background job PID, which must end within 15 s
+#                        (else killed, a failure), exit 130 and say "interrupted by SIGINT"
+#                        on err.txt (its stderr); sets rc to its exit code
 # no_temps WHAT          no pamfinger temp file (NAME.tmp. and six random characters, mkstemp's template) anywhere below .
 fails=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
@@ -35,4 +39,20 @@ no_temps() {
   local t
   t=$(find . -name '*.tmp.*' | head -3)
   [ -z "$t" ] || fail "temp files left after $1: $t"
+}
+sigint_long() {
+  local pid=$1 glob=$2 what=$3
+  for _ in $(seq 100); do compgen -G "$glob" >/dev/null && break; sleep 0.1; done
+  compgen -G "$glob" >/dev/null || fail "$what never staged its output ($glob)"
+  sleep 0.5
+  kill -s INT "$pid"
+  for _ in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$pid" 2>/dev/null; then
+    fail "$what still running 15 s after SIGINT (no cancellation point)"
+    kill -s KILL "$pid"
+  fi
+  wait "$pid"
+  rc=$?
+  [ "$rc" = 130 ] || fail "$what SIGINT: exit $rc: $(cat err.txt)"
+  grep -q "interrupted by SIGINT" err.txt || fail "$what SIGINT message: $(cat err.txt)"
 }

@@ -54,9 +54,9 @@ expect 0 "" -- "$PF" simulate --input "$SRC/datasets/synthetic/steps_noisy.csv" 
 grep -q "outside the valve" err.txt && fail "a shipped replay run warned: $(cat err.txt)"
 
 # --- synthesize finger: absurd lengths are a usage error with the range
-expect 2 "--finger 1e300,25,20: expected three lengths in (0, 1000) mm" -- \
+expect 2 "--finger '1e300,25,20': expected three lengths P,M,D in mm, e.g. 40,25,20, finite numbers in (0, 1000)" -- \
   "$PF" synthesize finger --finger 1e300,25,20 --out L.ini
-expect 2 "--finger 40,0,20: expected three lengths in (0, 1000) mm" -- \
+expect 2 "--finger '40,0,20': expected three lengths P,M,D in mm, e.g. 40,25,20, finite numbers in (0, 1000)" -- \
   "$PF" synthesize finger --finger 40,0,20 --out L.ini
 [ -e L.ini ] && fail "synthesize wrote L.ini for a usage error"
 "$PF" synthesize finger --help | grep -q "each in (0, 1000)" || fail "synthesize finger --help: no length range"

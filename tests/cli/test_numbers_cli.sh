@@ -35,7 +35,7 @@ expect 2 "--duration '0x8s': expected a number with a unit (s)" -- "$PF" design 
 [ -e d.ini ] && fail "--duration 0x8s: an output file was written"
 # plain numeric options and number lists
 expect 2 "--max-corr '0x1'" -- "$PF" design --max-corr 0x1 --out d.ini
-expect 2 "--finger 0x28,25,20" -- "$PF" synthesize finger --finger 0x28,25,20 --out l.ini
+expect 2 "--finger '0x28,25,20'" -- "$PF" synthesize finger --finger 0x28,25,20 --out l.ini
 
 [ $fails = 0 ] || exit 1
 echo "numbers: ok"

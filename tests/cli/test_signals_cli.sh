@@ -66,19 +66,7 @@ printf 'time_s,alpha1_deg\n0,20\n100,30\n' >two.csv
 echo "old trace" >long_out.csv
 "$PF" simulate --input two.csv --output long_out.csv --set solver.h_max=1e-6 \
   --set solver.max_steps=1e9 2>err.txt >/dev/null &
-pid=$!
-wait_for 'long_out.csv.tmp.*' || fail "long simulate never staged its output"
-sleep 0.5
-kill -s INT $pid
-for _ in $(seq 150); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
-if kill -0 $pid 2>/dev/null; then
-  fail "long simulate still running 15 s after SIGINT (no cancellation point)"
-  kill -s KILL $pid
-fi
-wait $pid
-rc=$?
-[ "$rc" = 130 ] || fail "long simulate SIGINT: exit $rc: $(cat err.txt)"
-grep -q "interrupted by SIGINT" err.txt || fail "long simulate SIGINT message: $(cat err.txt)"
+sigint_long $! 'long_out.csv.tmp.*' "long simulate"
 grep -q "cancelled by the caller" err.txt && fail "long simulate SIGINT: the cancellation shown as an error"
 [ "$(cat long_out.csv)" = "old trace" ] || fail "long simulate SIGINT: long_out.csv changed"
 left=$(find . -name '*.tmp.*')

@@ -12,3 +12,9 @@ if(TARGET pf_identify)
   add_test(NAME status_lhs_users COMMAND test_lhs_users)
   set_tests_properties(status_lhs_users PROPERTIES TIMEOUT 120)
 endif()
+
+# test_outset: one output name in several spellings (status/file.c's output transaction).
+add_executable(test_outset test_outset.c)
+target_include_directories(test_outset PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_link_libraries(test_outset PRIVATE pf_status m)
+add_test(NAME status_outset COMMAND test_outset)
