@@ -362,10 +362,10 @@ static void cb_field(void *s, size_t len, void *user) {
     rd_fail(c, PF_ERR_PARSE, msg);
     return;
   }
-  char *end, *end_any;
+  char *end, *after;
   double v = pf_strtod_decimal(cell, &end);
-  /* inf and nan spellings (strtod reads them) are named non-finite below; hex is no number */
-  if ((end == cell || *end) && (!isfinite(strtod(cell, &end_any)) && end_any != cell && !*end_any)) {
+  /* inf and nan spellings are named non-finite below; hex is no number */
+  if ((end == cell || *end) && pf__nonfinite_text(cell, &after) && !*after) {
     v = NAN;
   } else if (end == cell || *end) {
     snprintf(msg, sizeof msg, "%s:%d:%d: '%.200s' is not a number (column %s)", c->path, c->lineno,

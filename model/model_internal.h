@@ -201,6 +201,13 @@ static inline char *pf__trim(char *s) {
  * ferror), -2 out of memory. Shared by the run, table and parameter readers. */
 ssize_t pf__getline(char **buf, size_t *cap, FILE *f);
 
+/* 1 if s (after leading blanks) begins with a spelling that strtod reads as infinite or
+ * NaN ("inf", "-Infinity", "nan", "nan(0x1)"), which pf_strtod_decimal refuses as no
+ * number: the readers then say "non-finite value" rather than "not a number". *end (may
+ * be NULL) is set after the spelling (what follows is the caller's: a unit, or nothing);
+ * 0 otherwise (*end = s). model/number.c. */
+int pf__nonfinite_text(const char *s, char **end);
+
 /* Eigenvalues wr + i wi (length n) of the n x n row-major matrix a, n <= PF_EIG_MAX
  * (eig.c; a is overwritten). Complex pairs are adjacent, the positive imaginary part
  * first. 0, or -1 for n out of range, a non-finite entry or no convergence. */

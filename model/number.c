@@ -16,8 +16,10 @@
  *   - Out-of-range magnitudes give +-HUGE_VAL or 0 with errno = ERANGE, as strtod.
  */
 #include "pf_model.h"
+#include "model_internal.h"
 
 #include <ctype.h>
+#include <math.h>
 #include <stdlib.h>
 
 static const char *digits(const char *p) {
@@ -63,4 +65,14 @@ double pf_strtod_decimal(const char *s, char **end) {
   }
   if (end) *end = (char *)p;
   return v;
+}
+
+int pf__nonfinite_text(const char *s, char **end) {
+  char *d, *e = (char *)s;
+  (void)pf_strtod_decimal(s, &d);
+  /* no decimal number there ("1e999" is one, too large: the caller's range check), but
+   * strtod reads a non-finite value */
+  const int yes = d == s && !isfinite(strtod(s, &e)) && e != s;
+  if (end) *end = yes ? e : (char *)s;
+  return yes;
 }

@@ -404,10 +404,11 @@ static int parse_value_in(int i, const char *name, char *buf, double *v, int *pl
     *v = NAN;
     return PF_OK;
   }
-  char *end, *end_any;
+  char *end, *after;
   errno = 0;
   double x = pf_strtod_decimal(s, &end);
-  if (end == s && !isfinite(strtod(s, &end_any)) && end_any != s) /* inf, nan: named as such */
+  /* inf, nan (alone or before a unit) named as such; "info" is no number */
+  if (end == s && pf__nonfinite_text(s, &after) && (!*after || isspace((unsigned char)*after)))
     return pf_seterr(err, PF_ERR_PARSE, "non-finite value '%s' for %s", s, d->name);
   if (end == s)
     return pf_seterr(err, PF_ERR_PARSE, "'%s' is not a number (%s needs %s%s)", s, d->name,

@@ -29,6 +29,8 @@ expect 1 "--set muscle.E=0x1: '0x1' is not a number" -- "$PF" params --set muscl
 expect 1 "non-finite value 'inf' for linkage.l1" -- "$PF" params --set linkage.l1=inf
 expect 1 "non-finite value 'nan' for linkage.l1" -- "$PF" params --set linkage.l1=nan
 expect 1 "'0x1p3' is not a number (linkage.l1" -- "$PF" params --set linkage.l1=0x1p3
+expect 1 "'info' is not a number (linkage.l1" -- "$PF" params --set linkage.l1=info
+expect 1 "non-finite value 'inf mm' for linkage.l1" -- "$PF" params --set 'linkage.l1=inf mm'
 
 # --- an option with a unit
 expect 2 "--duration '0x8s': expected a number with a unit (s)" -- "$PF" design --duration 0x8s --out d.ini

@@ -2,9 +2,12 @@
  * test_number.c: pf_strtod_decimal, the one decimal number reader: the decimal forms are
  * read exactly as strtod reads them; hexadecimal, inf, nan and leading junk are not
  * numbers (*end = s); what follows a number (a unit, junk) is left to the caller.
+ * pf__nonfinite_text, the readers' one test for an inf/nan spelling (named "non-finite
+ * value" rather than "not a number"): the spellings only, not a decimal overflow or hex.
  */
 #include "../pf_test.h"
 #include "pf_model.h"
+#include "model_internal.h"
 
 #include <errno.h>
 #include <math.h>
@@ -74,5 +77,19 @@ int main(void) {
   errno = 0;
   char *end;
   CHECK(pf_strtod_decimal("1e999", &end) == HUGE_VAL && errno == ERANGE && !*end);
+  const char *nf[] = {"inf", "-inf", "+Infinity", "nan", "NAN(123)", " inf", "inf MPa", "info"};
+  const size_t nfl[] = {3, 4, 9, 3, 8, 4, 3, 3};
+  for (size_t i = 0; i < sizeof nf / sizeof nf[0]; i++) {
+    end = NULL;
+    CHECK(pf__nonfinite_text(nf[i], &end) == 1);
+    CHECK(end == nf[i] + nfl[i]);
+  }
+  const char *fin[] = {"1e999", "-1e999", "1", "0x14", "in", "", "x", "1inf"};
+  for (size_t i = 0; i < sizeof fin / sizeof fin[0]; i++) {
+    end = NULL;
+    CHECK(pf__nonfinite_text(fin[i], &end) == 0);
+    CHECK(end == fin[i]);
+  }
+  CHECK(pf__nonfinite_text("nan", NULL) == 1);
   PF_TEST_END();
 }
