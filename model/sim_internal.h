@@ -270,6 +270,13 @@ void pf__tangents(const ctx *c, const lin *L, const double *restrict S, double *
 /* The geometric directions of the SP_GEO parameters at a1 (closed form, central
  * differences) into s->gd. PF_OK or PF_ERR_ASSEMBLY / PF_ERR_DOMAIN. */
 pf_status pf__geo_dirs(const pf_model *m, pf_sim *s, double a1, int need_rate);
+/* pf__geo_dirs at the point L of c's run; a failure is recorded in c (err_t, err_a1 and
+ * err_what, as every failure of the right-hand side) and returned. */
+pf_status pf__geo_dirs_at(ctx *c, const lin *L, int need_rate);
+/* dS/dt for every sensitivity at the point L just evaluated by pf__plant: linearises L,
+ * the geometric directions (pf__geo_dirs_at), the tangents. Shared by the integrator's
+ * right-hand side and the sliding mode's (slide.c). PF_OK or pf__geo_dirs's status. */
+pf_status pf__sens_rhs(ctx *c, lin *L, const double *S, double *dS);
 /* The a1-derivatives of kF, kW1, l5 at sample k (cached central differences; one-sided
  * where a neighbour does not assemble) into g (dl5_da = 0). */
 void pf__alpha_dir(const pf_model *m, pf_sim *s, size_t k, geo_dir *g);

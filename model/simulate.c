@@ -412,19 +412,10 @@ static void prepare_geo_models(const pf_model *m, pf_sim *s) {
   }
 }
 
-/* dS/dt for every sensitivity at the point L just evaluated by pf__plant. */
+/* dS/dt for every sensitivity at the point L just evaluated by pf__plant (plant.c: the
+ * sliding mode's right-hand side shares it). */
 static int sens_rhs(ctx *c, lin *L, const double *S, double *dS) {
-  pf_sim *s = c->s;
-  pf__linearize(c->m, L);
-  if (s->ngeo) {
-    const int st = pf__geo_dirs(c->m, s, L->a1, c->m->p.muscle.volume_change);
-    if (st != PF_OK) {
-      c->err_t = L->t; c->err_a1 = L->a1; c->err_l = NAN; c->err_what = st;
-      return st;
-    }
-  }
-  pf__tangents(c, L, S, dS, NULL);
-  return PF_OK;
+  return (int)pf__sens_rhs(c, L, S, dS);
 }
 
 /* Right-hand side of the state and, with sensitivities on, of every S_j. */

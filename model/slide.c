@@ -35,6 +35,13 @@
 
 #include <math.h>
 
+/* The valve limit nearer the command u: its side sigma (-1 V_min, +1 V_max) into *sigma,
+ * the limit returned. */
+static double nearest_limit(const pf_params *p, double u, int *sigma) {
+  *sigma = fabs(u - p->valve.V_min) <= fabs(u - p->valve.V_max) ? -1 : 1;
+  return *sigma < 0 ? p->valve.V_min : p->valve.V_max;
+}
+
 /* The limit the command slides along. */
 static double slide_vlim(const ctx *c) {
   return c->slide < 0 ? c->m->p.valve.V_min : c->m->p.valve.V_max;
@@ -116,14 +123,7 @@ pf_status pf__slide_eval(ctx *c, double t, const double *y, double *dy, const do
   dy[1] = m->wn2 * (m->p.valve.K_V * vl - y[0]) - m->two_zwn * y[1];
   dy[3] = 0.0; /* z_I is algebraic: projected after the step */
   if (g) slide_h(c, c->slide, &L, dy, &g[2], &g[3]);
-  if (!s->np) return PF_OK;
-  pf__linearize(m, &L);
-  if (s->ngeo && (st = pf__geo_dirs(m, s, L.a1, m->p.muscle.volume_change)) != PF_OK) {
-    c->err_t = L.t; c->err_a1 = L.a1; c->err_l = NAN; c->err_what = st;
-    return st;
-  }
-  pf__tangents(c, &L, S, dS, NULL);
-  return PF_OK;
+  return s->np ? pf__sens_rhs(c, &L, S, dS) : PF_OK;
 }
 
 int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol) {
@@ -132,7 +132,8 @@ int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol) {
   lin L;
   double dy[NY], h0, h1;
   if (pf__plant(c, t, y, dy, NULL, NULL, &L) != PF_OK) return 0;
-  const int sigma = fabs(L.u - p->valve.V_min) <= fabs(L.u - p->valve.V_max) ? -1 : 1;
+  int sigma;
+  const double vl = nearest_limit(p, L.u, &sigma);
   slide_h(c, sigma, &L, dy, &h0, &h1);
   if (!(h0 > 0.0 && h1 > 0.0)) return 0;
   /* Near enough: the command, du away from the limit, reaches it along its own side's
@@ -141,7 +142,7 @@ int pf__slide_entry(ctx *c, double t, const double *y, double dp_tol) {
    * K_V du (omega_n dt)^2 / 2 in that time (the second-order valve's initial response
    * to a step); that must stay within the pressure tolerance. (z_I's projection does
    * not matter: nothing reads z_I while sliding.) */
-  const double vl = sigma < 0 ? p->valve.V_min : p->valve.V_max, du = fabs(L.u - vl);
+  const double du = fabs(L.u - vl);
   const double rate = sigma * (L.u - vl) > 0.0 ? h0 : h1, dt = du / rate, wdt = p->valve.omega_n * dt;
   if (!(0.5 * p->valve.K_V * du * wdt * wdt <= dp_tol)) return 0;
   return sigma;
@@ -156,8 +157,8 @@ pf_status pf__freeze_jump(ctx *c, double t, const double *y, double *S) {
   double dy[NY];
   int st = pf__plant(c, t, y, dy, NULL, NULL, &L);
   if (st != PF_OK) return st;
-  const int sigma = fabs(L.u - p->valve.V_min) <= fabs(L.u - p->valve.V_max) ? -1 : 1;
-  const double vl = sigma < 0 ? p->valve.V_min : p->valve.V_max;
+  int sigma;
+  const double vl = nearest_limit(p, L.u, &sigma);
   if (!(sigma * Ki * L.e > 0.0)) return PF_OK; /* integrating on both sides: no switch */
   const double du = du_frozen(c, &L, dy);
   /* crossed outwards: integrating before, frozen after (f- - f+ = e in z_I); inwards:
@@ -165,10 +166,7 @@ pf_status pf__freeze_jump(ctx *c, double t, const double *y, double *S) {
   const int out = sigma * (L.u - vl) > 0.0;
   const double rate = out ? du + Ki * L.e : du, fjump = out ? L.e : -L.e;
   if (!(rate != 0.0)) return PF_OK;
-  if (s->ngeo && (st = pf__geo_dirs(m, s, L.a1, 0)) != PF_OK) {
-    c->err_t = L.t; c->err_a1 = L.a1; c->err_l = NAN; c->err_what = st;
-    return st;
-  }
+  if ((st = pf__geo_dirs_at(c, &L, 0)) != PF_OK) return st;
   const sp_id lim = sigma < 0 ? SP_VMIN : SP_VMAX;
   for (int j = 0; j < s->np; j++) { /* dtau/dtheta = -(dg/dtheta + grad g . S) / (grad g . f-) */
     const sp_id id = s->sp[j].id;
@@ -197,10 +195,7 @@ pf_status pf__slide_project(ctx *c, double t, double *y, double *S, pf__slide_ob
   /* d/dtheta (Kp e + Ki z_I + Kd de_f) = dV_lim/dtheta: du is linear in S_zI with
    * coefficient Ki, so one correction puts each S_j on the constraint */
   pf__linearize(m, &L);
-  if (s->ngeo && (st = pf__geo_dirs(m, s, L.a1, 0)) != PF_OK) {
-    c->err_t = L.t; c->err_a1 = L.a1; c->err_l = NAN; c->err_what = st;
-    return st;
-  }
+  if ((st = pf__geo_dirs_at(c, &L, 0)) != PF_OK) return st;
   const sp_id lim = c->slide < 0 ? SP_VMIN : SP_VMAX;
   for (int j = 0; j < s->np; j++) {
     const sp_id id = s->sp[j].id;
