@@ -19,11 +19,14 @@
  * failed) and a summary with the count
  * outside the promise (1e-4 N) per category. Usage:
  *   sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] [--tight]
- *                  [--misses] [--no-guard] [--trace FILE]
+ *                  [--misses] [--no-guard] [--tol X] [--trace FILE]
  * --tight also reports the error at rtol = atol = 1e-8 (err8_N); --misses prints only
- * the rows outside the promise (and failures); --trace writes t, F, F_ref of the last
- * case run (use it with --first K --cases 1); --no-guard: the guard predicts (and warns)
- * but makes no refinement run: the unguarded default. Exit code 0 when it ran (whatever the
+ * the rows outside the promise (and failures); --trace writes t, a1, F, p1, p_mu and V_ref
+ * of the reference and of the default run of the last case run (use it with --first K
+ * --cases 1: where in time an error arises and which state carries it); --no-guard: the
+ * guard predicts (and warns) but makes no extra run: the unguarded default; --tol X runs
+ * the cases at rtol = atol = X instead of the defaults (how an error scales with the
+ * tolerance; the promise line stays 1e-4 N). Exit code 0 when it ran (whatever the
  * counts), 2 on a usage error.
  */
 #include "pf_model.h"
@@ -190,6 +193,13 @@ static void draw_case(pf_rng *r, int cat, draw *d) {
 }
 
 static double T[NMAX], A[NMAX], V[NMAX], F0[NMAX], Fref[NMAX];
+/* --trace: the default run's and the reference's p1, p_mu (gauge) and V_ref */
+#define NTR 3
+static double TR0[NTR][NMAX], TRref[NTR][NMAX];
+static void keep_trace(const pf_trace *tr, size_t n, double (*into)[NMAX]) {
+  const double *col[NTR] = {tr->p1_Pa, tr->pmu_Pa, tr->vref_V};
+  for (int c = 0; c < NTR; c++) memcpy(into[c], col[c], n * sizeof(double));
+}
 
 typedef struct result {
   int ok, ref_ok, slides, flags; /* flags: pf_sim_stats.guard */
@@ -201,6 +211,7 @@ typedef struct result {
 /* One run of d's model with the solver settings of q on the input in T, A (V when
  * replayed) into s. */
 static int guard_on = 1;
+static double run_tol = 0.0; /* --tol: rtol = atol of the default runs (0: the defaults) */
 
 static int run_one(const pf_params *q, const draw *d, size_t n, int exact, pf_sim *s, char *msg) {
   pf_error err;
@@ -235,7 +246,9 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
     for (size_t i = 0; i < n; i++)
       V[i] = d->replay == 2 ? vtop * (0.5 + 0.5 * sin(2 * PF_PI * fv * T[i]))
                             : floor(T[i] * 4) * urand(&r, 0.9, 1.0) + urand(&r, 0, 0.01);
-    st = run_one(&d->p, d, n, 0, s, res->msg);
+    pf_params q0 = d->p;
+    if (run_tol > 0) q0.solver.rtol = q0.solver.atol = run_tol;
+    st = run_one(&q0, d, n, 0, s, res->msg);
     if (st != PF_ERR_ASSEMBLY && st != PF_ERR_DOMAIN) break;
   }
   if (st != PF_OK) return n;
@@ -250,6 +263,7 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
   res->gerr = ss->guard_error_N;
   res->evals += ss->guard_evals;
   memcpy(F0, pf_sim_trace(s)->F_N, n * sizeof(double));
+  keep_trace(pf_sim_trace(s), n, TR0);
   pf_params q = d->p;
   q.solver.method = PF_METHOD_DP54;
   q.solver.rtol = q.solver.atol = 1e-11;
@@ -259,6 +273,7 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
   res->err = max_diff(F0, pf_sim_trace(sr)->F_N, n);
   res->err8 = NAN;
   memcpy(Fref, pf_sim_trace(sr)->F_N, n * sizeof(double));
+  keep_trace(pf_sim_trace(sr), n, TRref);
   if (tight) {
     q = d->p;
     q.solver.rtol = q.solver.atol = 1e-8;
@@ -303,6 +318,11 @@ int main(int argc, char **argv) {
     else if (v && !strcmp(a, "--seed")) { seed = strtoul(v, NULL, 10); i++; }
     else if (v && !strcmp(a, "--cases")) { ncases = atoi(v); i++; }
     else if (v && !strcmp(a, "--first")) { first = atoi(v); i++; }
+    else if (v && !strcmp(a, "--tol")) {
+      run_tol = strtod(v, NULL);
+      if (!(run_tol > 0 && run_tol < 1)) { fprintf(stderr, "sweep_accuracy: --tol must lie in (0, 1)\n"); return 2; }
+      i++;
+    }
     else if (v && !strcmp(a, "--trace")) { trace = v; i++; }
     else if (v && !strcmp(a, "--category")) {
       for (int c = 0; c < NCAT; c++)
@@ -311,7 +331,7 @@ int main(int argc, char **argv) {
       i++;
     } else {
       fprintf(stderr, "usage: sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] "
-                      "[--tight] [--misses] [--no-guard] [--trace FILE]\ncategories:");
+                      "[--tight] [--misses] [--no-guard] [--tol X] [--trace FILE]\ncategories:");
       for (int c = 0; c < NCAT; c++) fprintf(stderr, " %s", cat_name[c]);
       fprintf(stderr, "\n");
       return 2;
@@ -356,8 +376,13 @@ int main(int argc, char **argv) {
   if (trace) {
     FILE *f = fopen(trace, "w");
     if (f) {
-      fprintf(f, "t_s,F_ref_N,F_default_N\n");
-      for (size_t i = 0; i < n; i++) fprintf(f, "%.6f,%.12g,%.12g\n", T[i], Fref[i], F0[i]);
+      fprintf(f, "t_s,alpha1_rad,F_ref_N,F_default_N,p1_ref_Pa,p1_default_Pa,pmu_ref_Pa,pmu_default_Pa,"
+                 "vref_ref_V,vref_default_V\n");
+      for (size_t i = 0; i < n; i++) {
+        fprintf(f, "%.6f,%.12g,%.12g,%.12g", T[i], A[i], Fref[i], F0[i]);
+        for (int c = 0; c < NTR; c++) fprintf(f, ",%.12g,%.12g", TRref[c][i], TR0[c][i]);
+        fprintf(f, "\n");
+      }
       fclose(f);
     }
   }

@@ -246,6 +246,7 @@ static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error 
   }
   if (st != PF_OK) { /* restore the first run (the same numbers again) */
     g->guard |= PF_GUARD_WARN | PF_GUARD_BUDGET;
+    g->guard_evals += s->st.rhs_evals; /* the failed rerun's, up to where it stopped */
     return pf__sim_run(m, s, err);
   }
   g->guard |= PF_GUARD_REFINED;

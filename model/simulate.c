@@ -1215,9 +1215,9 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   error_scales(m, s, atol, off, cap);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
-  if ((st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err)) != PF_OK)
-    return st;
-  s->st.rhs_evals = c.nrhs;
+  st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err);
+  s->st.rhs_evals = c.nrhs; /* also of a failed run: the accuracy guard counts its reruns' cost */
+  if (st != PF_OK) return st;
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
   return PF_OK;

@@ -132,6 +132,32 @@ int main(void) {
       CHECK(pf_sim_set_sensitivities(s2, 0, NULL, &err) == PF_OK);
     }
   }
+  /* a refinement that exhausts the step budget: the first run is returned (bit-identical to
+   * the unguarded run at the same budget) with PF_GUARD_BUDGET and a warning, and the
+   * failed rerun's evaluations are counted in guard_evals */
+  {
+    const pf_run_data *in = &pfm;
+    pf_params p;
+    base(&p);
+    p.controller.Kp = cases[0].Kp;
+    p.valve.zeta = cases[0].zeta;
+    CHECK(run(&p, in, s, 0, 0) == PF_OK);
+    const pf_sim_stats *g0 = pf_sim_get_stats(s);
+    const long attempts = g0->steps + g0->rejected + g0->kinks, evals = g0->rhs_evals;
+    p.solver.max_steps = 2.0 * (double)attempts; /* the refinement needs ~4.6x the steps */
+    CHECK(run(&p, in, s, 0, 0) == PF_OK);
+    memcpy(F1, pf_sim_trace(s)->F_N, in->n * sizeof *F1);
+    CHECK(run(&p, in, s, 0, 1) == PF_OK);
+    const pf_sim_stats *g = pf_sim_get_stats(s);
+    printf("step budget %.0f: guard bits %d, %ld + %ld evaluations\n", p.solver.max_steps, g->guard,
+           g->rhs_evals, g->guard_evals);
+    CHECK((g->guard & PF_GUARD_BUDGET) && (g->guard & PF_GUARD_WARN) && !(g->guard & PF_GUARD_REFINED));
+    CHECK(memcmp(F1, pf_sim_trace(s)->F_N, in->n * sizeof *F1) == 0);
+    CHECK(g->rhs_evals == evals);
+    /* the first run's evaluations and the failed rerun's (it ran into the budget of 2x the
+     * first run's attempts, 3 evaluations each less the FSAL reuse) */
+    CHECK(g->guard_evals > 2 * evals);
+  }
   free(F1);
   free(F2);
   pf_sim_destroy(s);
