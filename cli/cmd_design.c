@@ -266,13 +266,10 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'W': if (cli_once(c, &a->rcov, opts, ch)) return CLI_USAGE; break;
     case 't': if (cli_once(c, &a->truth, opts, ch)) return CLI_USAGE; break;
     case 'g': if (parse_sigma(c, optarg, &a->o.noise)) return CLI_USAGE; break;
-    case 'S': {
-      char *end;
-      const unsigned long s = strtoul(optarg, &end, 10);
-      if (end == optarg || *end || optarg[0] == '-') return cli_usage_error(c, "--seed '%s': expected an integer >= 0", optarg);
-      a->o.seed = s;
+    case 'S': /* as every --seed (strtoul would wrap "-1" and saturate an overflow silently) */
+      if (cli_parse_long(c, "--seed", optarg, 0, 2147483647L, &iv)) return CLI_USAGE;
+      a->o.seed = (unsigned long)iv;
       break;
-    }
     case 'j': if (cli_parse_threads(c, optarg, &a->o.nthreads)) return CLI_USAGE; break;
     case 'M': if (cli_parse_columns(c, optarg, &a->columns)) return CLI_USAGE; break;
     case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
@@ -302,6 +299,20 @@ static int progress_cb(int evals, int budget, double best, void *user) {
   if (cli_interrupted()) return 1;
   cli_progress_show(user, evals, budget, "best criterion %.6g", best);
   return 0;
+}
+
+/* The inputs read only after the design's work (the --compare runs, the --truth file),
+ * read once now so that a bad one fails before that work, naming the file. */
+static int check_late_inputs(const cli_ctx *c, const dargs *a, const pf_params *base) {
+  for (int k = 0; k < a->ncmp; k++) {
+    pf_run_data rd;
+    pf_params p = *base;
+    if (cli_read_run(c, a->cmp[k], a->columns, &a->sets, &p, NULL, &rd)) return CLI_FAIL;
+    pf_run_free(&rd);
+  }
+  pf_params truth;
+  if (a->truth && cli_load_params(c, a->truth, &a->sets, &truth, NULL) != CLI_OK) return CLI_FAIL;
+  return CLI_OK;
 }
 
 /* The comparison rows besides the design: the staircase and the closed-loop runs. */
@@ -460,6 +471,7 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
       return cli_error(&c, "--robust-cov %s", err.msg);
     a.o.robust_cov = 1;
   }
+  if (check_late_inputs(&c, &a, &base) != CLI_OK) return CLI_FAIL;
   stages sg = {0};
   pf_outset *os = begin_outputs(&c, &a, &sg);
   if (!os) return CLI_FAIL;

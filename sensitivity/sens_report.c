@@ -166,6 +166,15 @@ void pf_study_reading(const pf_study *s, char *buf, size_t len) {
       cat(buf, len, "%s: not applicable on this input. ", mname(j));
       continue;
     }
+    if (best == 0) { /* every one exactly 0: none "matters most" */
+      int range_nz = 0; /* a parameter at nominal 0 with a slope (ranked apart, below) */
+      for (size_t q = 0; s->method == PF_STUDY_LOCAL && q < k; q++)
+        range_nz |= s->local[j * k + q].range_norm && isfinite(s->local[j * k + q].normalized) &&
+                    s->local[j * k + q].normalized != 0;
+      cat(buf, len, "%s does not move with any varied parameter%s (every %s is 0). ", mname(j),
+          range_nz ? " of nonzero nominal value" : "", what);
+      continue;
+    }
     double shown = best;
     if (s->method == PF_STUDY_LOCAL) shown = s->local[j * k + bq].normalized;
     cat(buf, len, "%s %s %s (%s = %.3g%s). ", pname(s, bq),
