@@ -115,8 +115,14 @@ static int bench_sobol(const char *dir, const char *name) {
     pf_run_free(&run);
     return 1;
   }
-  printf("%s_sobol_1000_wall_s %.3f s (%zu sims incl. %zu bootstrap replicates, %zu failed, %d threads, %.0f sims/s)\n",
-         name, dt, s->nrun, o.n_boot, s->nfailed, s->nthreads_used, s->nrun / dt);
+  size_t refined = 0, checked = 0;
+  for (size_t i = 0; i < s->nrun; i++) {
+    refined += (s->guard[i] & PF_GUARD_REFINED) != 0;
+    checked += (s->guard[i] & PF_GUARD_CHECKED) != 0;
+  }
+  printf("%s_sobol_1000_wall_s %.3f s (%zu sims incl. %zu bootstrap replicates, %zu failed, %d threads, %.0f sims/s; "
+         "accuracy guard: %zu refined, %zu checked, %zu warned)\n",
+         name, dt, s->nrun, o.n_boot, s->nfailed, s->nthreads_used, s->nrun / dt, refined, checked, s->nwarned);
   pf_study_destroy(s);
   pf_run_free(&run);
   return 0;

@@ -14,19 +14,21 @@
  * 10 kHz sampling, 0.2 to 30 s.
  *
  * Output: one row per case (case, category, a summary of the draw, err_N = max |F -
- * F_ref|, the accuracy guard's decay rate and predicted error, the evaluations of all
- * runs, flags: S sliding intervals, R the guard refined the run, W it warned, E a run
- * failed) and a summary with the count
+ * F_ref|, the accuracy guard's decay rate and predicted errors (settled, and trans_N at
+ * the trace's own state), the check run's estimate chk_N, the evaluations of all runs,
+ * flags: S sliding intervals, C the guard made a check run, R it refined the run, W it
+ * warned, E a run failed) and a summary with the count
  * outside the promise (1e-4 N) per category. Usage:
  *   sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] [--tight]
- *                  [--misses] [--no-guard] [--tol X] [--trace FILE]
+ *                  [--misses] [--no-guard] [--tol X] [--trace FILE] [--params]
  * --tight also reports the error at rtol = atol = 1e-8 (err8_N); --misses prints only
  * the rows outside the promise (and failures); --trace writes t, a1, F, p1, p_mu and V_ref
  * of the reference and of the default run of the last case run (use it with --first K
  * --cases 1: where in time an error arises and which state carries it); --no-guard: the
  * guard predicts (and warns) but makes no extra run: the unguarded default; --tol X runs
  * the cases at rtol = atol = X instead of the defaults (how an error scales with the
- * tolerance; the promise line stays 1e-4 N). Exit code 0 when it ran (whatever the
+ * tolerance; the promise line stays 1e-4 N); --params prints the last case's parameters
+ * (SI, "# section.key=value" lines). Exit code 0 when it ran (whatever the
  * counts), 2 on a usage error.
  */
 #include "pf_model.h"
@@ -203,7 +205,7 @@ static void keep_trace(const pf_trace *tr, size_t n, double (*into)[NMAX]) {
 
 typedef struct result {
   int ok, ref_ok, slides, flags; /* flags: pf_sim_stats.guard */
-  double err, err8, decay, pred, gerr;
+  double err, err8, decay, pred, trans, chk, gerr;
   long evals, steps;
   char msg[PF_ERRMSG_LEN];
 } result;
@@ -261,6 +263,8 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
   res->decay = ss->guard_decay_per_s;
   res->pred = ss->guard_predicted_N;
   res->gerr = ss->guard_error_N;
+  res->trans = ss->guard_transient_N;
+  res->chk = ss->guard_check_N;
   res->evals += ss->guard_evals;
   memcpy(F0, pf_sim_trace(s)->F_N, n * sizeof(double));
   keep_trace(pf_sim_trace(s), n, TR0);
@@ -285,9 +289,10 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
 static void print_row(int k, const draw *d, const result *res) {
   const pf_params *p = &d->p;
   static const char *ctl[3] = {"P", "PI", "PID"};
-  char fl[8];
+  char fl[8]; /* S C R W E and the terminator */
   int nf = 0;
   if (res->slides) fl[nf++] = 'S';
+  if (res->flags & PF_GUARD_CHECKED) fl[nf++] = 'C';
   if (res->flags & PF_GUARD_REFINED) fl[nf++] = 'R';
   if (res->flags & PF_GUARD_WARN) fl[nf++] = 'W';
   if (!res->ok || !res->ref_ok) fl[nf++] = 'E';
@@ -302,6 +307,8 @@ static void print_row(int k, const draw *d, const result *res) {
          d->dur, res->ref_ok ? res->err : NAN);
   if (!isnan(res->err8)) printf(" err8_N=%.2e", res->err8);
   printf(" decay=%.3g pred_N=%.2e", res->decay, res->pred);
+  if (res->trans > 0) printf(" trans_N=%.2e", res->trans);
+  if (res->flags & PF_GUARD_CHECKED) printf(" chk_N=%.2e", res->chk);
   if (res->flags & PF_GUARD_REFINED) printf(" est_N=%.2e", res->gerr);
   printf(" evals=%ld flags=%s%s%s\n", res->evals, fl, res->msg[0] ? " " : "", res->msg);
 }
@@ -310,11 +317,15 @@ int main(int argc, char **argv) {
   unsigned long seed = 1;
   int ncases = 520, first = 0, cat = -1, tight = 0, misses = 0;
   const char *trace = NULL;
+  int params = 0;
+  draw last;
+  memset(&last, 0, sizeof last);
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     if (!strcmp(a, "--tight")) tight = 1;
     else if (!strcmp(a, "--no-guard")) guard_on = 0;
     else if (!strcmp(a, "--misses")) misses = 1;
+    else if (!strcmp(a, "--params")) params = 1;
     else if (v && !strcmp(a, "--seed")) { seed = strtoul(v, NULL, 10); i++; }
     else if (v && !strcmp(a, "--cases")) { ncases = atoi(v); i++; }
     else if (v && !strcmp(a, "--first")) { first = atoi(v); i++; }
@@ -331,7 +342,7 @@ int main(int argc, char **argv) {
       i++;
     } else {
       fprintf(stderr, "usage: sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] "
-                      "[--tight] [--misses] [--no-guard] [--tol X] [--trace FILE]\ncategories:");
+                      "[--tight] [--misses] [--no-guard] [--tol X] [--trace FILE] [--params]\ncategories:");
       for (int c = 0; c < NCAT; c++) fprintf(stderr, " %s", cat_name[c]);
       fprintf(stderr, "\n");
       return 2;
@@ -340,7 +351,7 @@ int main(int argc, char **argv) {
   pf_error err;
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   if (!s || !sr) { fprintf(stderr, "%s\n", err.msg); return 1; }
-  int run = 0, failed = 0, out = 0, slid = 0, refined = 0, warned = 0, out_warned = 0;
+  int run = 0, failed = 0, out = 0, slid = 0, refined = 0, checked = 0, warned = 0, out_warned = 0;
   int cat_out[NCAT] = {0}, cat_run[NCAT] = {0};
   double worst = 0;
   long evals = 0;
@@ -352,6 +363,7 @@ int main(int argc, char **argv) {
     draw d;
     result res;
     n = run_case(seed, k, tight, s, sr, &d, &res);
+    last = d;
     const int bad = res.ref_ok && !(res.err <= F_TOL);
     if (!misses || bad || !res.ok || !res.ref_ok) print_row(k, &d, &res);
     fflush(stdout);
@@ -361,18 +373,22 @@ int main(int argc, char **argv) {
     evals += res.evals;
     slid += res.slides > 0;
     refined += (res.flags & PF_GUARD_REFINED) != 0;
+    checked += (res.flags & PF_GUARD_CHECKED) != 0;
     warned += (res.flags & PF_GUARD_WARN) != 0;
     if (bad) { out++; cat_out[d.cat]++; out_warned += (res.flags & PF_GUARD_WARN) != 0; }
     worst = fmax(worst, res.err);
   }
   printf("# %d runs (%d failed), %d sliding; %d outside %.0e N (%d of them with a warning), worst %.3e N; "
-         "guard%s: %d refined, %d warned; %ld evaluations\n",
-         run, failed, slid, out, F_TOL, out_warned, worst, guard_on ? "" : " (off: prediction only)", refined,
-         warned, evals);
+         "guard%s: %d checked, %d refined, %d warned; %ld evaluations\n",
+         run, failed, slid, out, F_TOL, out_warned, worst, guard_on ? "" : " (off: prediction only)", checked,
+         refined, warned, evals);
   printf("# outside per category:");
   for (int c = 0; c < NCAT; c++)
     if (cat_out[c]) printf(" %s %d/%d", cat_name[c], cat_out[c], cat_run[c]);
   printf("\n");
+  if (params) /* the last case's parameters, SI, for a test or pamfinger --set */
+    for (int i = 0; i < pf_param_count(); i++)
+      printf("# %s=%.17g\n", pf_param_info(i)->name, pf_param_get(&last.p, i));
   if (trace) {
     FILE *f = fopen(trace, "w");
     if (f) {

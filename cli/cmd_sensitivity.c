@@ -207,6 +207,11 @@ static int study_failures(cli_ctx *c, const pf_study *st) {
               st->nrun - (size_t)nom, nom ? " (only the nominal point ran)" : "", st->msg[nom]);
     return CLI_FAIL;
   }
+  if (st->nwarned) {
+    char w[1024];
+    pf_study_guard_warning(st, w, sizeof w);
+    cli_warn(c, "%s", w);
+  }
   if (st->nfailed) {
     size_t f0 = 0;
     while (f0 < st->nrun && st->status[f0] == PF_OK) f0++;

@@ -114,15 +114,16 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
     cli_debug(&c, "accuracy guard: refined to rtol = atol = %g (%ld more evaluations); the last refinement "
                   "changed F by %.2e N, estimated |F - F_converged| of the result %.2e N",
               st->guard_rtol, st->guard_evals, st->guard_change_N, st->guard_error_N);
-  if (st->guard & PF_GUARD_WARN)
-    cli_warn(&c, "%s: F may be off by more than %.0e N at these solver settings: %s (a slowly decaying "
-                 "mode of the closed loop: a lightly damped valve or loop, a strong integral gain or a "
-                 "limit cycle; docs/model.md section 9); check with --set solver.rtol=1e-8 --set "
-                 "solver.atol=1e-8 or tighter",
-             in, PF_GUARD_TARGET_ATOL * p.solver.atol,
-             (st->guard & PF_GUARD_BUDGET) ? "a refinement run did not finish (step budget solver.max_steps)"
-             : (st->guard & PF_GUARD_REFINED) ? "the refined runs still differ by more than that"
-                                               : "no refinement was possible at this tolerance");
+  if (st->guard & PF_GUARD_CHECKED)
+    cli_debug(&c, "accuracy guard: at the trace's own pressures the loop is less damped (predicted %.2e N); "
+                  "a check run at 10x looser tolerances estimated |F - F_converged| %.2e N%s",
+              st->guard_transient_N, st->guard_check_N,
+              (st->guard & PF_GUARD_RISK) ? ": refined" : ": within the target, no refinement");
+  if (st->guard & PF_GUARD_WARN) {
+    char msg[512];
+    pf_guard_warning(st, PF_GUARD_TARGET_ATOL * p.solver.atol, msg, sizeof msg);
+    cli_warn(&c, "%s: %s", in, msg);
+  }
   if (st->slides)
     cli_debug(&c, "the command slid along a valve limit %ld times, %.6g s in all (docs/model.md section 5)",
               st->slides, st->slide_s);

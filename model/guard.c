@@ -14,8 +14,9 @@
  * 4e-2 N with no sign of it.
  *
  * So after the run, the guard linearises the closed loop (the analytic Jacobian of
- * plant.c) at PF_GUARD_POINTS samples of the trace, takes the slowest decay rate of the
- * modes that reach F, and predicts the error as solver.atol newtons per step times the
+ * plant.c) in each of PF_GUARD_POINTS windows of the trace (at its middle sample, or the
+ * taut sample nearest to it: where the tendon is slack F does not see the state), takes
+ * the error memory of the modes that reach F (error_memory), and predicts the error as solver.atol newtons per step times the
  * number of steps it is kept. Where that exceeds the target (the contract: 1e-4 N at the
  * default atol, PF_GUARD_TARGET_ATOL atol in general) the run is repeated at rtol and atol
  * 100 times tighter; the global error of the pair is proportional to the tolerance (the
@@ -26,6 +27,21 @@
  * refinement (10^4 at defaults) costs about 20 times the first run and made the Sobol
  * studies of the sensitivity front end 10 times slower, for the few runs that need it.
  * The refined trace (and its sensitivities) is returned; pf_sim_stats says what was done.
+ *
+ * That linearisation is of the loop settled at each sample's muscle pressure (the flow on
+ * its laminar branch). Away from it the flow's conductance is far lower (at a 4 kPa drop
+ * across the valve about a tenth of the laminar one), the pressure mode slower and the
+ * loop less damped: after a step onto the object a well-damped P loop (settled decay
+ * 72 1/s) rang for 0.3 s at 1-3 N, a nearly neutral oscillation that kept the local
+ * errors as phase errors, 14 times the prediction (docs/model.md section 9). So in each
+ * of the PF_GUARD_POINTS windows of the trace the guard also linearises the loop at the
+ * trace's own state where the valve and muscle pressures are furthest apart (off the
+ * laminar branch only). That frozen linearisation of a transient is often pessimistic
+ * (choked flow: no decay at all), so when it alone sees a risk the guard does not refine
+ * at once but checks: the run repeated at tolerances PF_GUARD_CHECK times looser (about
+ * 0.6 of a run's evaluations, no sensitivities, into spare trace columns) changes F by
+ * about PF_GUARD_CHECK - 1 times the first run's error, and only where that estimate
+ * exceeds the margin is the run refined as above.
  *
  * Cost where no risk is seen: the linearisations (no extra simulation); the result is
  * bit-identical to the unguarded run. Deterministic: the decision reads only the model,
@@ -40,6 +56,8 @@
 
 #include <complex.h>
 #include <math.h>
+#include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -58,6 +76,15 @@
 /* A 1 V margin beyond a valve limit puts the reconstructed command on the saturated
  * branch the trace shows (only the branch matters to the Jacobian). */
 #define PF_GUARD_MARGIN_V 1.0
+/* The check of a risk seen only at the trace's own state: rtol and atol times this factor
+ * (the error is proportional to the tolerance: on the wide sweep the error at 1e-5 is
+ * 7.9-10.6 times that at 1e-6 for half the runs), not above PF_GUARD_CHECK_TOL_MAX (looser
+ * runs reach the contact modes' stability bound and stop scaling): then it refines. */
+#define PF_GUARD_CHECK 10.0
+#define PF_GUARD_CHECK_TOL_MAX 1e-4
+/* The trace columns a run writes (F_N .. Fx_N of pf__trace_w, in that order); the others
+ * depend on the input and the linkage only. */
+#define PF_GUARD_RUNCOLS 8
 
 /* The modes of the Jacobian J (NY x NY, row-major) restricted to the states that act on
  * another state (a state whose column is zero off the diagonal, z_I without an integral
@@ -141,8 +168,9 @@ static double error_memory(const double *J, const int *keep, int n, const double
   return mem;
 }
 
-/* The state at trace sample k as far as the Jacobian needs it (see the file comment). */
-static void state_at(const pf_model *m, const pf_sim *s, size_t k, double *y) {
+/* The state at trace sample k as far as the Jacobian needs it (see the file comment): the
+ * valve settled on the muscle pressure, or with own = 1 the trace's own valve pressure. */
+static void state_at(const pf_model *m, const pf_sim *s, size_t k, int own, double *y) {
   const pf_params *p = &m->p;
   const pf_trace *tr = &s->pub;
   const double e = tr->e_N[k], v = tr->vref_V[k], Kp = p->controller.Kp;
@@ -153,7 +181,7 @@ static void state_at(const pf_model *m, const pf_sim *s, size_t k, double *y) {
    * flow's laminar branch), where the errors of a step are carried; a transient's frozen
    * linearisation (choked or subsonic flow far from equilibrium) says little about how
    * the trajectory's errors decay */
-  y[0] = fmin(fmax(tr->pmu_Pa[k], 0.0), m->p1_max);
+  y[0] = own ? tr->p1_Pa[k] : fmin(fmax(tr->pmu_Pa[k], 0.0), m->p1_max);
   y[1] = 0.0;
   y[2] = tr->pmu_Pa[k] + p->environment.p_atm;
   y[3] = 0.0;
@@ -164,34 +192,91 @@ static void state_at(const pf_model *m, const pf_sim *s, size_t k, double *y) {
     y[4] = e - p->controller.Tf * (u - Kp * e) / p->controller.Kd;
 }
 
-/* Over PF_GUARD_POINTS samples of the trace s just computed with m: the slowest decay
- * rate of the linearised loop (1/s, into *sig: INFINITY if nothing reaches F, NAN if not
- * available) and the longest error memory (s, the return value; see error_memory). */
-static double trace_memory(const pf_model *m, pf_sim *s, double *sig) {
+/* The error memory (s) of the loop linearised at sample k of the trace s just computed
+ * with m (own: at the trace's own valve pressure, else settled; see state_at), 0 where F
+ * does not see the state (a slack tendon) or the plant cannot be evaluated; the slowest
+ * decay rate into *sig (1/s; INFINITY if nothing reaches F, NAN if the eigenvalues
+ * failed: the memory is then INFINITY). */
+static double memory_at(const pf_model *m, pf_sim *s, size_t k, int own, double *sig) {
   const pf_params *p = &m->p;
   ctx c = {m, s, isnan(p->object.alpha_contact) ? s->a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
+  double y[NY], f[NY], J[NY * NY], wr[NY], wi[NY];
+  int keep[NY], nk;
+  *sig = INFINITY;
+  state_at(m, s, k, own, y);
+  s->seg = k < s->n - 1 ? k : s->n - 2;
+  lin L;
+  if (pf__plant(&c, s->t[k], y, f, NULL, NULL, &L) != PF_OK) return 0.0;
+  pf__linearize(m, &L);
+  if (L.cF == 0.0) return 0.0; /* F does not see the state here (slack tendon) */
+  for (int q = 0; q < NY; q++) {
+    double dir[NY] = {0}, col[NY];
+    dir[q] = 1.0;
+    pf__tangent(&c, &L, SP_NONE, NULL, dir, col, NULL);
+    for (int i = 0; i < NY; i++) J[i * NY + q] = col[i];
+  }
+  *sig = modes(J, keep, &nk, wr, wi);
+  if (isnan(*sig)) return INFINITY;
+  return *sig > 0.0 ? error_memory(J, keep, nk, wi) : INFINITY;
+}
+
+/* Whether F sees the state at trace sample k: the tendon carries force (a bilateral one
+ * always does; section 4's clip leaves F_x = 0 on the slack side). */
+static int taut_at(const pf_model *m, const pf_sim *s, size_t k) {
+  return m->p.linkage.tendon != PF_TENDON_UNILATERAL || s->pub.Fx_N[k] > 0.0;
+}
+
+/* Window j of PF_GUARD_POINTS equal windows of the trace: samples [*a, *b). */
+static void window(const pf_sim *s, int j, size_t *a, size_t *b) {
+  *a = (size_t)j * s->n / PF_GUARD_POINTS;
+  *b = (size_t)(j + 1) * s->n / PF_GUARD_POINTS;
+}
+
+/* The settled linearisation in each window, at its middle sample or, where the tendon is
+ * slack there, at the taut sample nearest to it (a window without one is skipped: F does
+ * not see the state there, so its errors do not reach F at the samples): the slowest
+ * decay rate (1/s, into *sig: INFINITY if nothing reaches F, NAN if not available) and
+ * the longest error memory (s, the return value; see error_memory). */
+static double trace_memory(const pf_model *m, pf_sim *s, double *sig) {
   double mem = 0.0;
   *sig = INFINITY;
   for (int j = 0; j < PF_GUARD_POINTS; j++) {
-    const size_t k = (size_t)((j + 0.5) * (double)s->n / PF_GUARD_POINTS);
-    double y[NY], f[NY], J[NY * NY], wr[NY], wi[NY];
-    int keep[NY], nk;
-    state_at(m, s, k, y);
-    s->seg = k < s->n - 1 ? k : s->n - 2;
-    lin L;
-    if (pf__plant(&c, s->t[k], y, f, NULL, NULL, &L) != PF_OK) continue;
-    pf__linearize(m, &L);
-    if (L.cF == 0.0) continue; /* F does not see the state here (slack tendon) */
-    for (int q = 0; q < NY; q++) {
-      double dir[NY] = {0}, col[NY];
-      dir[q] = 1.0;
-      pf__tangent(&c, &L, SP_NONE, NULL, dir, col, NULL);
-      for (int i = 0; i < NY; i++) J[i * NY + q] = col[i];
+    size_t a, b, k = (size_t)((j + 0.5) * (double)s->n / PF_GUARD_POINTS);
+    window(s, j, &a, &b);
+    for (size_t d = 0; !taut_at(m, s, k); d++) { /* outwards from the middle */
+      if (k < a + d && k + d + 1 >= b) { k = b; break; }
+      if (k + d + 1 < b && taut_at(m, s, k + d + 1)) { k += d + 1; break; }
+      if (d + 1 <= k - a && taut_at(m, s, k - d - 1)) { k -= d + 1; break; }
     }
-    const double d = modes(J, keep, &nk, wr, wi);
+    if (k >= b) continue;
+    double d;
+    const double mk = memory_at(m, s, k, 0, &d);
     if (isnan(d)) { *sig = NAN; return INFINITY; }
     *sig = fmin(*sig, d);
-    mem = fmax(mem, d > 0.0 ? error_memory(J, keep, nk, wi) : INFINITY);
+    mem = fmax(mem, mk);
+  }
+  return mem;
+}
+
+/* The linearisation at the trace's own state in each window, at the taut sample where the
+ * valve and muscle pressures are furthest apart, if the flow is off its laminar branch
+ * there (else the settled linearisation holds): the longest error memory (s). */
+static double transient_memory(const pf_model *m, pf_sim *s) {
+  const pf_trace *tr = &s->pub;
+  const double pa = m->p.environment.p_atm, xl = m->p.flow.laminar_ratio;
+  double mem = 0.0;
+  for (int j = 0; j < PF_GUARD_POINTS; j++) {
+    size_t a, b, k = SIZE_MAX;
+    window(s, j, &a, &b);
+    double xk = 1.0; /* the pressure ratio at k, lower is further from settled */
+    for (size_t i = a; i < b; i++) {
+      const double P1 = tr->p1_Pa[i] + pa, Pm = tr->pmu_Pa[i] + pa;
+      const double x = P1 < Pm ? P1 / Pm : Pm / P1;
+      if (x < xk && taut_at(m, s, i)) { xk = x; k = i; }
+    }
+    if (k == SIZE_MAX || !(xk < xl)) continue;
+    double d;
+    mem = fmax(mem, memory_at(m, s, k, 1, &d));
   }
   return mem;
 }
@@ -221,6 +306,54 @@ static void tightened(const pf_model *m, double f, pf_model *mt) {
   mt->p.solver.atol /= f;
 }
 
+/* The guard's spare columns (PF_GUARD_RUNCOLS of n samples) in s->guard_F. */
+static pf_status spare(pf_sim *s, size_t n, pf_error *err) {
+  const size_t need = PF_GUARD_RUNCOLS * n;
+  if (s->guard_cap >= need) return PF_OK;
+  double *b = realloc(s->guard_F, need * sizeof *b);
+  if (!b) return pf_seterr(err, PF_ERR_NOMEM, "accuracy guard: out of memory for %zu samples", n);
+  s->guard_F = b;
+  s->guard_cap = need;
+  return PF_OK;
+}
+
+/* The check run (the first run's trace is in s): m at tolerances PF_GUARD_CHECK times
+ * looser, without sensitivities, writing into the spare columns, so that the first run's
+ * trace, sensitivities and statistics stay as they are; its estimate of the first run's
+ * error into g->guard_check_N (INFINITY if it did not finish). PF_OK, or
+ * PF_ERR_CANCELLED / PF_ERR_NOMEM. */
+static pf_status check(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
+  const size_t n = s->n;
+  if (spare(s, n, err) != PF_OK) return PF_ERR_NOMEM;
+  double **col[PF_GUARD_RUNCOLS] = {&s->tr.F_N, &s->tr.Fref_N, &s->tr.e_N, &s->tr.vref_V,
+                                    &s->tr.p1_Pa, &s->tr.pmu_Pa, &s->tr.Fmu_N, &s->tr.Fx_N};
+  double *own[PF_GUARD_RUNCOLS];
+  for (int c = 0; c < PF_GUARD_RUNCOLS; c++) {
+    own[c] = *col[c];
+    *col[c] = s->guard_F + (size_t)c * n;
+  }
+  const pf_sim_stats st0 = s->st;
+  const int np = s->np, ngeo = s->ngeo;
+  s->np = s->ngeo = 0; /* the check needs F only */
+  pf_model ml;
+  tightened(m, 1.0 / PF_GUARD_CHECK, &ml);
+  pf_error e2;
+  const pf_status st = pf__sim_run(&ml, s, &e2);
+  g->guard_evals += s->st.rhs_evals;
+  g->guard_check_N = st == PF_OK ? max_change(own[0], s->tr.F_N, n) / (PF_GUARD_CHECK - 1.0) : INFINITY;
+  for (int c = 0; c < PF_GUARD_RUNCOLS; c++) *col[c] = own[c];
+  s->np = np;
+  s->ngeo = ngeo;
+  s->st = st0;
+  s->tr.n = n;
+  s->sens_valid = np > 0;
+  if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
+    if (err) *err = e2;
+    return st;
+  }
+  return PF_OK;
+}
+
 /* The refinement run (the first run's trace is in s): its guard fields into g. */
 static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
   const size_t n = s->n;
@@ -228,14 +361,9 @@ static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error 
     g->guard |= PF_GUARD_WARN;
     return PF_OK;
   }
-  if (s->guard_cap < n) {
-    double *b = realloc(s->guard_F, n * sizeof *b);
-    if (!b) return pf_seterr(err, PF_ERR_NOMEM, "accuracy guard: out of memory for %zu samples", n);
-    s->guard_F = b;
-    s->guard_cap = n;
-  }
+  if (spare(s, n, err) != PF_OK) return PF_ERR_NOMEM;
   memcpy(s->guard_F, s->tr.F_N, n * sizeof(double));
-  g->guard_evals = s->st.rhs_evals; /* the first run's, not returned */
+  g->guard_evals += s->st.rhs_evals; /* the first run's, not returned */
   pf_model mt;
   tightened(m, PF_GUARD_FACTOR, &mt);
   pf_error e2;
@@ -260,12 +388,27 @@ static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error 
 pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   pf_status st = pf__sim_run(m, s, err);
   if (st != PF_OK) return st;
+  const pf_params *p = &m->p;
   pf_sim_stats g = {0}; /* only its guard_* members are used */
+  const double lim = PF_GUARD_MARGIN * PF_GUARD_TARGET_ATOL * p->solver.atol;
   const double mem = trace_memory(m, s, &g.guard_decay_per_s);
   g.guard_predicted_N = predicted_error(m, s, mem);
-  g.guard_rtol = m->p.solver.rtol;
-  if (g.guard_predicted_N > PF_GUARD_MARGIN * PF_GUARD_TARGET_ATOL * m->p.solver.atol) {
-    g.guard = PF_GUARD_RISK | PF_GUARD_SLOW;
+  g.guard_rtol = p->solver.rtol;
+  int risk = g.guard_predicted_N > lim;
+  if (risk)
+    g.guard = PF_GUARD_SLOW;
+  else if ((g.guard_transient_N = predicted_error(m, s, transient_memory(m, s))) > lim) {
+    g.guard = PF_GUARD_TRANSIENT;
+    risk = 1; /* unless the check clears it */
+    if (!s->guard_off && p->solver.rtol * PF_GUARD_CHECK <= PF_GUARD_CHECK_TOL_MAX &&
+        p->solver.atol * PF_GUARD_CHECK <= PF_GUARD_CHECK_TOL_MAX) {
+      if ((st = check(m, s, &g, err)) != PF_OK) return st;
+      g.guard |= PF_GUARD_CHECKED;
+      risk = !(g.guard_check_N <= lim);
+    }
+  }
+  if (risk) {
+    g.guard |= PF_GUARD_RISK;
     if (s->guard_off) g.guard |= PF_GUARD_WARN;
     else if ((st = refine(m, s, &g, err)) != PF_OK) return st;
   }
@@ -273,6 +416,8 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
   s->st.guard = g.guard;
   s->st.guard_decay_per_s = g.guard_decay_per_s;
   s->st.guard_predicted_N = g.guard_predicted_N;
+  s->st.guard_transient_N = g.guard_transient_N;
+  s->st.guard_check_N = g.guard_check_N;
   s->st.guard_rtol = g.guard_rtol;
   s->st.guard_change_N = g.guard_change_N;
   s->st.guard_error_N = g.guard_error_N;
@@ -282,4 +427,23 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
 
 void pf__sim_set_guard(pf_sim *s, int refine) {
   if (s) s->guard_off = !refine;
+}
+
+void pf_guard_warning(const pf_sim_stats *st, double target_N, char *buf, size_t len) {
+  if (!buf || len == 0) return;
+  buf[0] = '\0';
+  if (!st || !(st->guard & PF_GUARD_WARN)) return;
+  const int g = st->guard;
+  const char *why = (g & PF_GUARD_BUDGET) ? "a refinement run did not finish (step budget solver.max_steps)"
+                    : (g & PF_GUARD_REFINED) ? "the refined runs still differ by more than that"
+                                             : "no refinement was possible at this tolerance";
+  const char *cause = (g & PF_GUARD_TRANSIENT)
+                          ? "a transient far from the settled loop, where the flow's conductance is low and "
+                            "the loop less damped"
+                          : "a slowly decaying mode of the closed loop: a lightly damped valve or loop, a "
+                            "strong integral gain or a limit cycle";
+  snprintf(buf, len,
+           "F may be off by more than %.0e N at these solver settings: %s (%s; docs/model.md section 9); "
+           "check with --set solver.rtol=1e-8 --set solver.atol=1e-8 or tighter",
+           target_N, why, cause);
 }

@@ -361,6 +361,12 @@ typedef struct pf_sim_stats {
   double guard_decay_per_s; /* slowest decay rate of the linearised closed loop over the
                               samples checked, 1/s (negative: a growing mode) */
   double guard_predicted_N; /* the error it predicted for the run at the set tolerances, N */
+  double guard_transient_N; /* the same from the loop linearised at the trace's own state
+                               where the valve and muscle pressures are furthest apart
+                               (computed only when guard_predicted_N is within the target;
+                               0: not computed or nothing seen), N */
+  double guard_check_N;    /* the check run's estimate of the first run's error, N (0: no
+                              check; INFINITY: the check did not finish) */
   double guard_rtol;       /* rtol (= the factor on atol) of the run returned */
   double guard_change_N;   /* max |F| change made by the last refinement, N (0: none) */
   double guard_error_N;    /* estimated error of the returned F, N (0: none refined) */
@@ -381,6 +387,19 @@ typedef struct pf_sim_stats {
                                integrator winding up against a slack tendon, a limit cycle) */
 #define PF_GUARD_BUDGET 16  /* a refinement run stopped (step budget solver.max_steps or
                                another failure): the result of the last run that completed */
+#define PF_GUARD_TRANSIENT 32 /* cause: a transient far from the settled loop (the valve and
+                               muscle pressures apart, the flow off its laminar branch), where
+                               the loop is less damped than settled */
+#define PF_GUARD_CHECKED 64 /* a check run at tolerances 10x looser estimated the error of the
+                               first run (guard_check_N); RISK only if that exceeded the target */
+
+/* The accuracy guard's warning for the run whose statistics are st (st->guard has
+ * PF_GUARD_WARN), in words, into buf (len >= 1; truncated to fit): what may be off, the
+ * cause, and the remedy ("F may be off by more than 1e-04 N at these solver settings: ...;
+ * check with --set solver.rtol=1e-8 --set solver.atol=1e-8 or tighter"), target_N the
+ * target (PF_GUARD_TARGET_ATOL solver.atol). Every front end words it so. buf "" when st
+ * is NULL or carries no warning. */
+void pf_guard_warning(const pf_sim_stats *st, double target_N, char *buf, size_t len);
 
 typedef struct pf_sim pf_sim;
 

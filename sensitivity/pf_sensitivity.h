@@ -402,6 +402,9 @@ typedef struct pf_study {
   double *X, *Y;
   int *status;                       /* pf_status of each run, PF_OK if it ran */
   char (*msg)[PF_STUDY_MSG_LEN];     /* first 200 characters of a failed run's message */
+  int *guard;                        /* pf_sim_stats.guard of each run (0 if it failed) */
+  size_t nwarned;                    /* runs whose F the accuracy guard warned about
+                                        (PF_GUARD_WARN: may be off by more than the target) */
   /* local: m x k entries */
   pf_local_sens *local;
   /* sweep: parameter i uses rows [sweep_off[i], sweep_off[i] + sweep_n[i]) */
@@ -463,6 +466,11 @@ pf_status pf_study_write_csv(const char *path, const pf_study *s, pf_error *err)
 pf_status pf_study_write_runs_csv(const char *path, const pf_study *s, pf_error *err);
 /* The plain-language reading: appends up to len bytes of sentences to buf. */
 void pf_study_reading(const pf_study *s, char *buf, size_t len);
+/* The accuracy guard's warning over the study's runs, in the words of pf_guard_warning,
+ * into buf (len >= 1): "N of M runs: F may be off by more than ... (runs i, j, ...)", the
+ * cause that of the first warned run, at most 20 run numbers listed; "" when no run was
+ * warned about (s->nwarned == 0) or s is NULL. */
+void pf_study_guard_warning(const pf_study *s, char *buf, size_t len);
 
 /* ---------------------------------------------------------------- simulation report */
 

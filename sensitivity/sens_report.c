@@ -261,6 +261,11 @@ static int sec_nominal(pf_report *r, const pf_study *s) {
 /* runs_csv: the name of the runs CSV written beside the report, NULL if none. */
 static int sec_failures(pf_report *r, const pf_study *s, int lvl, const char *runs_csv) {
   pf_report_heading(r, lvl, "Failed runs");
+  if (s->nwarned) { /* simulated, but the accuracy guard doubts F */
+    char w[1024];
+    pf_study_guard_warning(s, w, sizeof w);
+    pf_report_warning(r, "Accuracy guard: %s.", w);
+  }
   if (s->nfailed == 0) return pf_report_para(r, "All %zu runs were simulated.", s->nrun);
   pf_report_warning(r, "%zu of %zu runs could not be simulated; they are excluded from every number above and below%s.",
                     s->nfailed, s->nrun, s->nominal_ok ? "" : " (including the nominal point, so local results are undefined)");

@@ -337,6 +337,7 @@ typedef struct job {
   int *status;
   char (*msg)[PF_STUDY_MSG_LEN];
   const pf_metric_options *mo;
+  int *guard;
 } job;
 
 static void record_fail(job *j, size_t i, int st, const char *msg) {
@@ -359,6 +360,7 @@ static int run_row(size_t i, int thread, void *user) {
   pf_sim *s = j->sims[thread];
   int st = pf_simulate(m, s, &e);
   if (st == PF_OK) {
+    j->guard[i] = pf_sim_get_stats(s)->guard;
     pf_track_metrics tm;
     st = pf_track_metrics_trace(pf_sim_trace(s), &p, j->mo, &tm, &e);
     if (st == PF_OK) {
@@ -378,8 +380,9 @@ static int alloc_runs(pf_study *s, size_t nrun, pf_error *err) {
   s->X = calloc(nrun * s->k, sizeof *s->X);
   s->Y = calloc(nrun * s->m, sizeof *s->Y);
   s->status = calloc(nrun, sizeof *s->status);
+  s->guard = calloc(nrun, sizeof *s->guard);
   s->msg = calloc(nrun, sizeof *s->msg);
-  if (!s->X || !s->Y || !s->status || !s->msg)
+  if (!s->X || !s->Y || !s->status || !s->msg || !s->guard)
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory for a study of %zu runs", nrun);
   return PF_OK;
 }
@@ -400,7 +403,7 @@ static int run_all(pf_study *s, size_t n, const double *t, const double *a1, con
     else st = pf_sim_set_input(sims[w], n, t, a1, vref, err);
   }
   if (st == PF_OK) {
-    job j = {&s->base, s->k, s->par, sims, s->X, s->Y, s->status, s->msg, &s->opt.metric};
+    job j = {&s->base, s->k, s->par, sims, s->X, s->Y, s->status, s->msg, &s->opt.metric, s->guard};
     st = pf_parallel_for(s->nrun, nth, run_row, &j, s->opt.progress, s->opt.progress_user);
     if (st == PF_ERR_CANCELLED) pf_seterr(err, st, "the study was cancelled");
     else if (st != PF_OK) pf_seterr(err, st, "the worker threads could not be started");
@@ -408,7 +411,10 @@ static int run_all(pf_study *s, size_t n, const double *t, const double *a1, con
   for (int w = 0; w < nth; w++) pf_sim_destroy(sims[w]);
   free(sims);
   if (st == PF_OK)
-    for (size_t i = 0; i < s->nrun; i++) s->nfailed += s->status[i] != PF_OK;
+    for (size_t i = 0; i < s->nrun; i++) {
+      s->nfailed += s->status[i] != PF_OK;
+      s->nwarned += s->status[i] == PF_OK && (s->guard[i] & PF_GUARD_WARN);
+    }
   return st;
 }
 
@@ -603,11 +609,35 @@ static void grid_best_flags(pf_study *s) {
 
 /* ---------------------------------------------------------------- study */
 
+void pf_study_guard_warning(const pf_study *s, char *buf, size_t len) {
+  if (!buf || len == 0) return;
+  buf[0] = '\0';
+  if (!s || s->nwarned == 0) return;
+  size_t first = 0;
+  while (first < s->nrun && !(s->status[first] == PF_OK && (s->guard[first] & PF_GUARD_WARN))) first++;
+  pf_sim_stats g;
+  memset(&g, 0, sizeof g);
+  g.guard = s->guard[first];
+  char w[512], runs[256] = "";
+  pf_guard_warning(&g, PF_GUARD_TARGET_ATOL * s->base.solver.atol, w, sizeof w);
+  size_t shown = 0, at = 0;
+  for (size_t i = first; i < s->nrun && shown < 20; i++) {
+    if (s->status[i] != PF_OK || !(s->guard[i] & PF_GUARD_WARN)) continue;
+    const int k = snprintf(runs + at, sizeof runs - at, "%s%zu", shown ? ", " : "", i);
+    if (k < 0 || (size_t)k >= sizeof runs - at) break;
+    at += (size_t)k;
+    shown++;
+  }
+  snprintf(buf, len, "%zu of %zu runs: %s (run%s %s%s)", s->nwarned, s->nrun, w, s->nwarned == 1 ? "" : "s", runs,
+           shown < s->nwarned ? ", ..." : "");
+}
+
 void pf_study_destroy(pf_study *s) {
   if (!s) return;
   free(s->X);
   free(s->Y);
   free(s->status);
+  free(s->guard);
   free(s->msg);
   free(s->local);
   free(s->gx);

@@ -4,7 +4,8 @@
 # option, malformed specs) exit 2 with a clear message; a small local study writes the CSV
 # with the exact header, one row per (metric, parameter) pair and no "nan"; a failing
 # range is recorded, not fatal (but a sweep of which nothing ran is exit 1, and a partial
-# one reads as partial); a grid writes the report; thread count does not matter.
+# one reads as partial); a grid writes the report; thread count does not matter; runs the
+# accuracy guard warned about are counted and named on stderr and in the report.
 # Usage: bash test_sensitivity_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF=$1
@@ -84,6 +85,19 @@ expect 0 "" -- $PF sensitivity --input "$SRC/datasets/steps.csv" --method morris
 grep -q "Fewer trajectories for some metrics: overshoot_pct [0-9]* of 20" mo/report.md ||
   fail "Morris report does not say that overshoot_pct rests on fewer trajectories"
 grep "Fewer trajectories" mo/report.md | grep -q "rmse_N" && fail "rmse_N listed among the metrics with fewer trajectories"
+
+# the accuracy guard's per-run warnings reach the user: a lightly damped valve (zeta = 0.1)
+# whose refinement cannot finish within the step budget is named, in simulate's words, on
+# stderr and in the report; the well-damped rows are not
+expect 0 "1 of 4 runs: F may be off by more than 1e-04 N at these solver settings" -- \
+  $PF sensitivity --input "$SRC/datasets/paper_free_motion.csv" --vary valve.zeta=0.1:1.5:3 --method sweep \
+  --set solver.max_steps=100000 --report guardrep
+grep -qF "(run 1)" err.txt || fail "the warned run is not named: $(cat err.txt)"
+grep -qF "step budget solver.max_steps" err.txt || fail "no cause in the guard warning: $(cat err.txt)"
+grep -qF "Accuracy guard: 1 of 4 runs: F may be off" guardrep/report.md || fail "no guard warning in the report"
+expect 0 "" -- $PF sensitivity --input "$SRC/datasets/paper_free_motion.csv" --vary valve.zeta=0.8:1.5:2 --method sweep \
+  --set solver.max_steps=100000
+grep -qF "F may be off" err.txt && fail "guard warning on well-damped runs: $(cat err.txt)"
 
 [ "$fails" = 0 ] && echo "all sensitivity CLI checks passed"
 exit $((fails > 0))

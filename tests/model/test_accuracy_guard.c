@@ -10,7 +10,8 @@
  * refined, its estimate of its own error is within the promise, and a second run is
  * bit-identical. On the two reference P loops the guard sees no risk and the result is
  * bit-identical to the unguarded run. With forward sensitivities on, a refined run gives
- * the same F as without them.
+ * the same F as without them. Two drawn cases of a transient the settled linearisation does
+ * not see (the check run, and the refinement it asks for); the step-budget path.
  */
 #include "pf_model.h"
 #include "model_internal.h" /* pf_sim_set_exact_kinematics, pf__sim_set_guard */
@@ -18,6 +19,7 @@
 #include "../pf_test.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -44,6 +46,50 @@ static int run(const pf_params *p, const pf_run_data *in, pf_sim *s, int exact, 
 static void base(pf_params *p) {
   pf_default_params(p);
   p->object.alpha_contact = PF_DEG2RAD(20);
+}
+
+/* Two drawn cases of the wide sweep (bench/sweep_accuracy: seed 2 case 511, seed 1 case
+ * 133), every plant parameter drawn, on its hold-then-step input: a1 = 20 deg (the contact
+ * angle) for 0.7 s, a ramp to 45 deg over 0.1 s, then held; 2 s. */
+static const char *const transient_case[2] = {
+    "linkage.l1=0.055454038378127901 linkage.d2=0.022081444926285387 linkage.g2=0.012704596335600759 "
+    "linkage.l4=0.064198866403879951 linkage.h0=0.016282068792168307 linkage.hx1=0.018729061297417051 "
+    "linkage.m_c=0.03749142733522498 muscle.l0=0.16217925752129328 muscle.l_i=0.11094328648988536 "
+    "muscle.r_i=0.0095936841036726086 muscle.s_i=0.00056970079797944665 muscle.n_i=1.4056796675410095 "
+    "muscle.h=0.1791184119238074 muscle.E=624056.35687748098 spring.k_m=220.94156031774551 "
+    "spring.F_m0=16.568416560026453 spring.C_att1=0.01951954284321504 controller.Kp=0.40522975903910829 "
+    "object.K_obj=14.218988195430041 valve.K_V=110587.07477452245 valve.zeta=1.3039094205965975 "
+    "valve.omega_n=109.89549982705226 flow.C=1.4371238205538106e-08 flow.b=0.35688781166442141 "
+    "environment.T=298.31509110030879",
+    "linkage.l1=0.05489310197272599 linkage.d2=0.025846392882472022 linkage.g2=0.012256842476121447 "
+    "linkage.l4=0.064221546860290649 linkage.h0=0.016292781952186149 linkage.hx1=0.01771741182900646 "
+    "linkage.m_c=0.10072296625981426 linkage.tendon=bilateral muscle.l0=0.16260256168004167 "
+    "muscle.l_i=0.1081871656748039 muscle.r_i=0.011290772554303108 muscle.s_i=0.00068652747942803648 "
+    "muscle.n_i=1.4819877483398782 muscle.h=0.17883027492607503 muscle.E=690159.11313709209 "
+    "muscle.p_mu0=159179.84317217369 spring.k_m=118.43314365898192 spring.F_m0=12.654418491545757 "
+    "spring.C_att1=0.019437158141229469 controller.Kp=0.20933690012594378 object.K_obj=4.2377168851462024 "
+    "valve.K_V=116894.37359393628 valve.zeta=1.7592400210521859 valve.omega_n=171.51034262659448 "
+    "flow.C=3.4704746883753473e-09 flow.b=0.39822531854760118 environment.T=291.85252222540248"};
+static const double transient_fs[2] = {1000, 2000};
+
+static void transient_params(int c, pf_params *p) {
+  base(p);
+  char buf[2048];
+  snprintf(buf, sizeof buf, "%s", transient_case[c]);
+  for (char *tok = strtok(buf, " "); tok; tok = strtok(NULL, " ")) {
+    pf_error err;
+    CHECK(pf_params_set_text(p, tok, NULL, &err) == PF_OK);
+  }
+}
+
+static size_t hold_step(double fs, double *t, double *a) {
+  const size_t n = (size_t)(2.0 * fs) + 1;
+  for (size_t i = 0; i < n; i++) {
+    t[i] = (double)i / fs;
+    const double d = t[i] < 0.7 ? 20.0 : t[i] < 0.8 ? 20.0 + 25.0 * (t[i] - 0.7) / 0.1 : 45.0;
+    a[i] = PF_DEG2RAD(d);
+  }
+  return n;
 }
 
 int main(void) {
@@ -132,6 +178,103 @@ int main(void) {
       CHECK(pf_sim_set_sensitivities(s2, 0, NULL, &err) == PF_OK);
     }
   }
+  /* Transients the settled linearisation does not see: after the step onto the object the
+   * loop rings at 1-3 N with the valve and muscle pressures kilopascals apart, where the
+   * flow's conductance is a tenth of the laminar one and the loop nearly undamped. Case 0
+   * was 1.9e-4 N off without a warning (the settled prediction 1.4e-5 N): the linearisation
+   * at the trace's own state sees the risk, the check run at 10x looser tolerances
+   * confirms it and the run is refined. Case 1 is seen too, and the check clears it: the
+   * first run is returned bit for bit (with its sensitivities), no refinement. */
+  {
+    const size_t nt = 4001;
+    double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa), *Fu = malloc(nt * sizeof *Fu);
+    double *Su = malloc(nt * sizeof *Su);
+    CHECK(tt && aa && Fu && Su);
+    for (int c = 0; c < 2; c++) {
+      pf_run_data in;
+      memset(&in, 0, sizeof in);
+      in.n = hold_step(transient_fs[c], tt, aa);
+      in.time_s = tt;
+      in.alpha1_rad = aa;
+      pf_params p;
+      transient_params(c, &p);
+      pf_params q = p;
+      q.solver.method = PF_METHOD_DP54;
+      q.solver.rtol = q.solver.atol = 1e-11;
+      q.solver.max_steps = 1e8;
+      CHECK(run(&q, &in, sr, 1, 0) == PF_OK);
+      const double *Fr = pf_sim_trace(sr)->F_N;
+      const int idx = pf_param_index("flow.C");
+      CHECK(pf_sim_set_sensitivities(s2, 1, &idx, &err) == PF_OK);
+      CHECK(run(&p, &in, s2, 0, 0) == PF_OK); /* unguarded, with a sensitivity */
+      const pf_sim_stats gu = *pf_sim_get_stats(s2);
+      const double e_old = max_diff(pf_sim_trace(s2)->F_N, Fr, in.n);
+      memcpy(Fu, pf_sim_trace(s2)->F_N, in.n * sizeof *Fu);
+      memcpy(Su, pf_sim_sensitivity(s2, 0, 0), in.n * sizeof *Su);
+      /* the settled prediction alone is within the margin: the old guard made no run */
+      CHECK(gu.guard_predicted_N < 0.25 * F_TOL);
+      CHECK(gu.guard & PF_GUARD_TRANSIENT);
+      CHECK(run(&p, &in, s2, 0, 1) == PF_OK);
+      const pf_sim_stats *g = pf_sim_get_stats(s2);
+      const double e_new = max_diff(pf_sim_trace(s2)->F_N, Fr, in.n);
+      printf("transient case %d: unguarded %.2e N (settled prediction %.2e N, at the trace's state %.2e N), "
+             "check estimate %.2e N, guarded %.2e N, bits %d, %ld + %ld evaluations\n",
+             c, e_old, g->guard_predicted_N, g->guard_transient_N, g->guard_check_N, e_new, g->guard,
+             g->rhs_evals, g->guard_evals);
+      CHECK((g->guard & PF_GUARD_TRANSIENT) && (g->guard & PF_GUARD_CHECKED) && !(g->guard & PF_GUARD_WARN));
+      CHECK(e_new <= F_TOL);
+      /* the check's estimate is of the right size: within a factor 3 of the real error */
+      CHECK(g->guard_check_N <= 3 * e_old && e_old <= 3 * g->guard_check_N);
+      if (c == 0) {
+        CHECK(e_old > F_TOL);
+        CHECK((g->guard & PF_GUARD_RISK) && (g->guard & PF_GUARD_REFINED));
+      } else {
+        CHECK(!(g->guard & (PF_GUARD_RISK | PF_GUARD_REFINED)));
+        CHECK(memcmp(Fu, pf_sim_trace(s2)->F_N, in.n * sizeof *Fu) == 0);
+        CHECK(memcmp(Su, pf_sim_sensitivity(s2, 0, 0), in.n * sizeof *Su) == 0);
+        CHECK(g->rhs_evals == gu.rhs_evals && g->steps == gu.steps);
+        CHECK(g->guard_evals > 0 && g->guard_evals < g->rhs_evals); /* the check is cheaper */
+      }
+      CHECK(pf_sim_set_sensitivities(s2, 0, NULL, &err) == PF_OK);
+    }
+    free(tt); free(aa); free(Fu); free(Su);
+  }
+
+  /* A trace whose tendon is slack at the middle of each of the guard's 8 windows but taut in
+   * short presses between them (a1 at the contact angle, a 25 deg press late in each
+   * window): F sees the state there, so the guard linearises at the taut sample
+   * nearest the middle and predicts an error, not 0 (it skipped the slack middles and
+   * predicted 0). */
+  {
+    const size_t nt = 2001;
+    double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa);
+    CHECK(tt && aa);
+    for (size_t i = 0; i < nt; i++) {
+      tt[i] = (double)i / 1000.0;
+      const double w = (fmod(tt[i], 0.25) - 0.15) / 0.09; /* a press over [0.15, 0.24) s of 0.25 s */
+      aa[i] = PF_DEG2RAD(20.0 + (w > 0.0 && w < 1.0 ? 25.0 * sin(PF_PI * w) * sin(PF_PI * w) : 0.0));
+    }
+    pf_run_data in;
+    memset(&in, 0, sizeof in);
+    in.n = nt;
+    in.time_s = tt;
+    in.alpha1_rad = aa;
+    pf_params p;
+    base(&p);
+    CHECK(run(&p, &in, s, 0, 1) == PF_OK);
+    const pf_trace *tr = pf_sim_trace(s);
+    int slack_mid = 1;
+    size_t taut = 0;
+    for (int j = 0; j < 8; j++) slack_mid &= tr->Fx_N[(size_t)((j + 0.5) * (double)nt / 8)] == 0.0;
+    for (size_t i = 0; i < nt; i++) taut += tr->Fx_N[i] > 0.0;
+    const pf_sim_stats *g = pf_sim_get_stats(s);
+    printf("presses between slack middles: %zu of %zu samples taut, predicted %.2e N, slowest decay %.3g 1/s\n",
+           taut, nt, g->guard_predicted_N, g->guard_decay_per_s);
+    CHECK(slack_mid && taut > 0);
+    CHECK(g->guard_predicted_N > 0.0 && isfinite(g->guard_decay_per_s));
+    free(tt); free(aa);
+  }
+
   /* a refinement that exhausts the step budget: the first run is returned (bit-identical to
    * the unguarded run at the same budget) with PF_GUARD_BUDGET and a warning, and the
    * failed rerun's evaluations are counted in guard_evals */
