@@ -6,7 +6,7 @@
  * muscle-pressure noise, optionally coloured noise, drift, offset or open-loop valve
  * commands), fits them through the public pf_identify API from starts 5-15 % off the
  * truth, and prints for one scenario how often each 95 % interval (robust and classic)
- * holds the truth, the rms and mean z = (estimate - truth) / s.e., the verdicts, the misfit
+ * (estimate -+ the fit's own t x s.e.) holds the truth, the rms and mean z = (estimate - truth) / s.e., the verdicts, the misfit
  * warnings by test and the parameter flags. docs/identify.md's stress-study table is made
  * with it.
  *
@@ -15,7 +15,7 @@
  *
  * Recording r (0..N-1) uses seed SEED * 1000 + r for its angle, valve commands and noise
  * and its own generator for its start, so a recording is the same for any N or thread
- * count. opt=value overrides an identify option for the study (hac_lag, input_draws,
+ * count. opt=value overrides an identify option for the study (hac_lag, hac_lag_max_frac, input_draws,
  * autocorr_limit, fit_rtol, coarse_rtol, jacobian=fd, cov=classic, start=truth) or the
  * scenario (enc=DEG, 0 = the exact angle; noise=FACTOR; dur=S; rate=HZ).
  */
@@ -107,6 +107,8 @@ static const scen SCEN[] = {
      .vref_hold_s = 0.2, .replay = 1},
     {.name = "openloop35", .what = "open loop at a fixed 35 deg: vref_V levels every 0.2 s, replayed",
      .angle = hold35, .vref_hold_s = 0.2, .replay = 1},
+    {.name = "olar20", .what = "open loop (as openloop) with AR(1) force noise, 20 ms", .angle = steps035,
+     .vref_hold_s = 0.2, .replay = 1, .ar_tau_s = 0.02},
     {.name = "fitEni", .what = "fit E, n_i only (others at the truth)", .fit = "E,n_i"},
     {.name = "fitvalve", .what = "fit zeta, omega_n only", .fit = "zeta,omega_n"},
     {.name = "fitflow", .what = "fit C, b only", .fit = "C,b"},
@@ -132,7 +134,9 @@ typedef struct study {
   /* per recording */
   int *st, *verdict, *misfit, (*flags)[PF_ID_MAXP];
   double (*z)[PF_ID_MAXP], (*zc)[PF_ID_MAXP], *s2, *s2e, *lag1, *lag1e, *wall;
-  int np, idx[PF_ID_MAXP];
+  int *hac_lag;
+  double *tcrit;       /* the interval's t of each fit (res->tcrit: t at the HAC's dof) */
+  int np, idx[PF_ID_MAXP]; /* the fit set: set once by main before the workers start */
   char (*msg)[256];
 } study;
 
@@ -186,10 +190,10 @@ static int one(size_t r, int thread, void *user) {
     S->s2[r] = res->s2, S->s2e[r] = res->s2_expected, S->lag1[r] = res->mf[0].lag1;
     S->lag1e[r] = res->mf[0].lag1_expected;
     S->wall[r] = res->wall_s;
-    S->np = spec.n;
+    S->hac_lag[r] = res->hac_lag;
+    S->tcrit[r] = res->tcrit;
     for (int j = 0; j < spec.n; j++) {
       const double tr = pf_param_get(&S->truth, spec.idx[j]), e = res->value[j] - tr;
-      S->idx[j] = spec.idx[j];
       S->flags[r][j] = res->flags[j];
       S->z[r][j] = res->cov_ok ? e / res->se[j] : NAN;
       S->zc[r][j] = res->cov_ok ? e / res->se_classic[j] : NAN;
@@ -220,6 +224,7 @@ static int set_opt(study *S, const char *kv) {
   v++;
   if (!strncmp(kv, "hac_lag=", 8)) S->o.hac_lag = atoi(v);
   else if (!strncmp(kv, "input_draws=", 12)) S->o.input_draws = atoi(v);
+  else if (!strncmp(kv, "hac_lag_max_frac=", 17)) S->o.hac_lag_max_frac = atof(v);
   else if (!strncmp(kv, "autocorr_limit=", 15)) S->o.autocorr_limit = atof(v);
   else if (!strncmp(kv, "fit_rtol=", 9)) S->o.fit_rtol = atof(v);
   else if (!strncmp(kv, "coarse_rtol=", 12)) S->o.coarse_rtol = atof(v);
@@ -254,16 +259,16 @@ static void report(const study *S, int verbose) {
     int fl = 0;
     for (int j = 0; j < S->np; j++) fl |= S->flags[r][j];
     nonlin += (fl & PF_ID_FLAG_NONLIN) != 0, rse += (fl & PF_ID_FLAG_RSE) != 0, bound += (fl & PF_ID_FLAG_BOUND) != 0;
-    const double t = 1.96; /* dof in the thousands */
+    const double t = S->tcrit[r]; /* the fit's own interval */
     for (int j = 0; j < S->np; j++) {
       const int ok = S->verdict[r] != PF_ID_VERDICT_FAILED;
       hit[j] += ok && fabs(S->z[r][j]) <= t;
-      hitc[j] += ok && fabs(S->zc[r][j]) <= t;
+      hitc[j] += ok && fabs(S->zc[r][j]) <= 1.96; /* classic: t at m - n, in the thousands */
       if (isfinite(S->z[r][j])) z2[j] += S->z[r][j] * S->z[r][j], zm[j] += S->z[r][j], nz[j]++;
     }
     if (verbose) {
-      printf(" s2 %.4f (exp %.4f) lag1 %.3f (exp %.3f) misfit %d  z:", S->s2[r], S->s2e[r], S->lag1[r],
-             S->lag1e[r], S->misfit[r]);
+      printf(" s2 %.4f (exp %.4f) lag1 %.3f (exp %.3f) misfit %d hac lag %d t %.3f  z:", S->s2[r],
+             S->s2e[r], S->lag1[r], S->lag1e[r], S->misfit[r], S->hac_lag[r], S->tcrit[r]);
       for (int j = 0; j < S->np; j++) printf(" %6.2f", S->z[r][j]);
       printf("\n");
       if (S->msg[r][0] && S->verdict[r]) printf("          %.200s\n", S->msg[r]);
@@ -320,13 +325,23 @@ int main(int argc, char **argv) {
   S.lag1 = calloc((size_t)S.n, sizeof *S.lag1);
   S.lag1e = calloc((size_t)S.n, sizeof *S.lag1e);
   S.wall = calloc((size_t)S.n, sizeof *S.wall);
+  S.hac_lag = calloc((size_t)S.n, sizeof *S.hac_lag);
+  S.tcrit = calloc((size_t)S.n, sizeof *S.tcrit);
   S.msg = calloc((size_t)S.n, sizeof *S.msg);
   if (!S.st || !S.verdict || !S.misfit || !S.flags || !S.z || !S.zc || !S.s2 || !S.s2e || !S.lag1 || !S.lag1e ||
-      !S.wall || !S.msg)
+      !S.wall || !S.hac_lag || !S.tcrit || !S.msg)
     return fprintf(stderr, "coverage_identify: out of memory\n"), 1;
+  { /* the fit set, once: the workers only read it (each writing it raced) */
+    pf_id_spec spec;
+    pf_error err;
+    if (pf_id_spec_init(&spec, s->fit, &S.truth, &err))
+      return fprintf(stderr, "coverage_identify: fit set: %s\n", err.msg), 2;
+    S.np = spec.n;
+    memcpy(S.idx, spec.idx, (size_t)spec.n * sizeof *S.idx);
+  }
   pf_parallel_for((size_t)S.n, nthr, one, &S, NULL, NULL);
   report(&S, verbose);
   free(S.st), free(S.verdict), free(S.misfit), free(S.flags), free(S.z), free(S.zc);
-  free(S.s2), free(S.s2e), free(S.lag1), free(S.lag1e), free(S.wall), free(S.msg);
+  free(S.s2), free(S.s2e), free(S.lag1), free(S.lag1e), free(S.wall), free(S.hac_lag), free(S.tcrit), free(S.msg);
   return 0;
 }

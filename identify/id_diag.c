@@ -174,8 +174,15 @@ static void flags(const id_prob *P, pf_id_result *res) {
     const double tolb = 1e-6 * P->scale[j];
     if (fabs(res->value[j] - res->lo[j]) <= tolb || fabs(res->value[j] - res->hi[j]) <= tolb)
       f |= PF_ID_FLAG_BOUND;
+    /* absurd: more than fail_range x away from the start. Downwards only for a log
+     * (scale) variable, whose distances are ratios: a linear one (a fraction such as b,
+     * or one that may be <= 0) near 0 is not far from its start, and its default lower
+     * bound is start / 1000 itself (pf_id_default_bounds), so a fit of a poorly
+     * determined b that ended there was FAILED as absurd instead of warned about as on a
+     * bound. <= : a log variable on that default bound is absurd whatever the rounding. */
     const double s = res->start[j], v = res->value[j];
-    if (s != 0 && (fabs(v) > fabs(s) * o->fail_range || fabs(v) < fabs(s) / o->fail_range))
+    if (s != 0 && (fabs(v) > fabs(s) * o->fail_range ||
+                   (P->logv[j] && fabs(v) <= fabs(s) / o->fail_range * (1 + 1e-12))))
       f |= PF_ID_FLAG_ABSURD;
     res->flags[j] = f;
   }
@@ -216,18 +223,21 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
   if (res->misfit & PF_ID_MISFIT_AUTOCORR) /* a model error or coloured sensor noise */
     why(res, "serially correlated residuals: the intervals may be too narrow (about 90 %% "
              "coverage with force noise correlated over 5-50 ms)");
+  if (res->hac_capped)
+    warn = 1, why(res, "run %d: the residuals stay correlated beyond the longest HAC lag allowed "
+                       "(%d samples, hac_lag_max_frac of the run): the intervals may be too narrow; "
+                       "a longer recording or a model of the noise is needed", res->hac_capped,
+                  res->hac_lag);
   for (int j = 0; j < res->n; j++) {
     if (res->flags[j] & PF_ID_FLAG_RSE)
       warn = 1, why(res, "%s is not determined (rel. s.e. %.3g %% > %.0f %%)",
                     pf_param_info(res->idx[j])->name, 100 * res->rse[j], 100 * o->rse_limit);
     if (res->flags[j] & PF_ID_FLAG_BOUND)
       warn = 1, why(res, "%s ended on a bound", pf_param_info(res->idx[j])->name);
-    if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < o->nonlin_limit)
-      warn = 1, why(res, "the interval of %s is too short: towards one end the cost rises by "
-                         "only %.2g x what the linearisation predicts (limit %.2g); the data "
-                         "allow values beyond it", pf_param_info(res->idx[j])->name,
-                    res->nonlin[j], o->nonlin_limit);
-    else if (res->flags[j] & PF_ID_FLAG_NONLIN)
+    if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < o->nonlin_limit) {
+      char pt[512];
+      warn = 1, why(res, "%s", id_probe_text(res, j, pt, sizeof pt));
+    } else if (res->flags[j] & PF_ID_FLAG_NONLIN)
       warn = 1, why(res, "the interval of %s is not reliable: the runs have only slow motion "
                          "(no angle change faster than 100 deg/s), where the flow coefficients "
                          "trade off along a valley the local interval does not see; add fast "

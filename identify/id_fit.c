@@ -390,9 +390,11 @@ static int check_options(const pf_id_options *o, pf_error *err) {
                      o->polish_trust_region);
   if (o->loss != PF_LSQ_LOSS_NONE && !(o->loss_scale > 0))
     return pf_seterr(err, PF_ERR_INVALID, "robust loss scale %g: expected > 0", o->loss_scale);
-  if (o->input_draws < 0 || o->input_draws > 10000 || o->hac_lag < 0)
-    return pf_seterr(err, PF_ERR_INVALID, "input_draws = %d (0..10000), hac_lag = %d (>= 0)",
-                     o->input_draws, o->hac_lag);
+  if (o->input_draws < 0 || o->input_draws > 10000 || o->hac_lag < 0 ||
+      !(o->hac_lag_max_frac > 0 && o->hac_lag_max_frac <= 0.5))
+    return pf_seterr(err, PF_ERR_INVALID, "input_draws = %d (0..10000), hac_lag = %d (>= 0), "
+                     "hac_lag_max_frac = %g (in (0, 0.5])", o->input_draws, o->hac_lag,
+                     o->hac_lag_max_frac);
   if (!(o->misfit_alpha > 0 && o->misfit_alpha < 0.5) || !(o->autocorr_limit > 0) ||
       !(o->fail_s2_factor > 1) || !(o->fail_range > 1) || !(o->nonlin_limit >= 0 && o->nonlin_limit < 1) ||
       !(o->nonlin_refine > 1))
@@ -647,11 +649,12 @@ static void res_init(pf_id_result *res) {
   memset(res, 0, sizeof *res);
   for (int j = 0; j < PF_ID_MAXP; j++) {
     res->se[j] = res->ci_lo[j] = res->ci_hi[j] = res->rse[j] = res->corr_abs[j] = NAN;
-    res->se_classic[j] = res->input_var_share[j] = res->nonlin[j] = NAN;
+    res->se_classic[j] = res->input_var_share[j] = res->nonlin[j] = res->nonlin_at[j] = NAN;
     res->corr_with[j] = -1;
     res->sv_min_dir[j] = NAN;
   }
   res->sv_ratio = NAN;
+  res->hac_edf = INFINITY;
   res->tcrit = res->cost = res->s2 = res->rmse_force_N = NAN;
   res->s2_expected = res->s2_lo = res->s2_hi = NAN;
   res->best_start = -1;

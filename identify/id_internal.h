@@ -152,6 +152,10 @@ char *id_misfit_text(const pf_id_result *res, const pf_id_run *runs, int nruns, 
 char *id_angle_text(const pf_id_result *res, const pf_id_run *runs, int nruns, char *buf, size_t len);
 char *id_pair_text(const pf_id_result *res, const pf_id_run *runs, int nruns, char *buf, size_t len);
 char *id_flag_text(const pf_id_result *res, const pf_id_run *runs, int nruns, char *buf, size_t len);
+/* The interval probe's finding for parameter j (flagged PF_ID_FLAG_NONLIN with
+ * nonlin[j] < nonlin_limit) in words, by what decided it (res->nonlin_end: a slow rise,
+ * a model that cannot be simulated there, a cost below the estimate's), into buf. */
+char *id_probe_text(const pf_id_result *res, int j, char *buf, size_t len);
 /* The design's robust points (design.c): pts[0] = base, pts[1..robust-1] the mapped Latin
  * hypercube of pf_lhs_unit (stream 0 of o->seed), every one with the design's solver
  * tolerance; pts: o->robust entries. Used by pf_design_optimize and by the test that all

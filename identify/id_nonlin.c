@@ -14,10 +14,15 @@
  * Gauss-Newton steps of the other parameters (x_j held; the estimate's Jacobian as a chord,
  * so a step costs one plain simulation, not a sensitivity run) move back towards the
  * profile, and the lowest cost counts. The lower ratio of the two ends is
- * res->nonlin[j]; below options.nonlin_limit id_diag.c flags the parameter
- * (PF_ID_FLAG_NONLIN): the data allow values beyond that end of the interval. A probe
- * that leaves the bounds is shortened to the bound (the prediction with it); a probe the
- * model cannot simulate is a ratio of 0 (the interval reaches where the model fails).
+ * res->nonlin[j] (res->nonlin_end[j] says what decided it, res->nonlin_at[j] where);
+ * below options.nonlin_limit id_diag.c flags the parameter (PF_ID_FLAG_NONLIN): the data
+ * allow values beyond that end of the interval. A probe that leaves the bounds is
+ * shortened to the bound (the prediction with it); one shortened to less than one
+ * standard error is not taken (its predicted rise, < 1/2, is of the order of the cost
+ * noise of the coarse simulations over t^2: at 1e-3 of the interval a ratio of -400 was
+ * noise, and the bound is the limit there). A probe the model cannot simulate is a ratio
+ * of 0 (PF_ID_PROBE_NOSIM: the interval reaches where the model fails); a cost below the
+ * estimate's is a negative ratio (PF_ID_PROBE_BELOW: not a minimum along that path).
  *
  * Cost: 2n plain simulations (plus one per profile step) at the
  * coarse tolerance (fit_rtol without a coarse phase), against a reference simulation of
@@ -102,6 +107,8 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
   const double dj = id_dpdx(P, j, pr->x[j]);
   const double cjj = res->cov[j * n + j] / (dj * dj), ajj = Ai[j * n + j];
   *ratio = NAN;
+  res->nonlin_end[j] = PF_ID_PROBE_RISE;
+  res->nonlin_at[j] = NAN;
   if (!(cjj > 0) || !(ajj > 0)) return PF_OK;
   const double h = res->tcrit * sqrt(cjj); /* half-width of the interval in x_j */
   for (int side = -1; side <= 1; side += 2) {
@@ -109,7 +116,7 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
     for (int i = 0; i < n; i++) d[i] = side * h * Ai[i * n + j] / ajj;
     const double f = inside_fraction(P, pr->x, d);
     const double pred = 0.5 * (f * h) * (f * h) / ajj;
-    if (!(f > 0) || !(pred > 0)) continue;
+    if (!(f * res->tcrit >= 1) || !(pred > 0)) continue; /* a bound within one s.e. */
     for (int i = 0; i < n; i++) xp[i] = pr->x[i] + f * d[i];
     double c = 0;
     int st = cost_at(pr, xp, &c);
@@ -121,7 +128,11 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
       q = (cr - pr->c0) / pred;
     }
     if (pr->L->nomem) return PF_ERR_NOMEM;
-    *ratio = isnan(*ratio) ? q : fmin(*ratio, q);
+    if (isnan(*ratio) || q < *ratio) {
+      *ratio = q;
+      res->nonlin_end[j] = st ? PF_ID_PROBE_NOSIM : q < 0 ? PF_ID_PROBE_BELOW : PF_ID_PROBE_RISE;
+      res->nonlin_at[j] = id_to_phys(P, j, xp[j]);
+    }
   }
   return PF_OK;
 }

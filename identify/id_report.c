@@ -303,9 +303,12 @@ pf_status pf_id_write_report(const char *dir, const pf_id_report_input *in, cons
                       "measured angle's error propagated through the model (%d simulated "
                       "encoder-error realisations; column 'angle %%' is its share of the variance). "
                       "Column 'se/classic' compares with s^2 (J^T J)^-1, s^2 = %.4g. Intervals: "
-                      "estimate -+ t(0.975, %ld) s.e. = %.4f s.e. (m = %ld residuals, n = %d). "
+                      "estimate -+ t(0.975, %.4g) s.e. = %.4f s.e. (m = %ld residuals, n = %d; "
+                      "the degrees of freedom are those of the long-run variance, 1.5 T / lag, "
+                      "where fewer than m - n = %ld). "
                       "These are local, linearised uncertainties; they assume the model is right.",
-                   res->hac_lag, res->input_draws, res->s2, res->dof, res->tcrit, res->m, n);
+                   res->hac_lag, res->input_draws, res->s2, fmin((double)res->dof, res->hac_edf),
+                   res->tcrit, res->m, n, res->dof);
   else
     pf_report_para(r, "Standard errors (classic): square roots of the diagonal of cov = s^2 "
                       "(J^T J)^-1 with s^2 = %.4g (m = %ld residuals, n = %d); intervals: estimate "

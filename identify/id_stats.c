@@ -179,15 +179,6 @@ double id_lag1_limit(const pf_id_options *o, double sd, long T) {
   return fmax(o->autocorr_limit, z * sqrt(sd * sd + 1.0 / (double)T));
 }
 
-/* The Bartlett lag of one channel's residuals rc[0..T-1]: options.hac_lag if set, else
- * 4 (T/100)^(2/9) (Newey-West's rule); if `lengthen` (the run's force residuals are
- * serially correlated beyond what the angle error explains: the serial-correlation
- * misfit test fires) lengthened to 3 x the first lag at which the residuals'
- * autocorrelation falls inside its white-noise band 2/sqrt(T) when that is longer
- * (coloured noise: AR(1) force noise of correlation time tau crosses the band near 2-3
- * tau, and the Bartlett weights need a lag several times the correlation time to keep
- * most of it), at most T/4. Not without the test: the encoder's held offsets correlate
- * the residuals of a right model too, and B_angle already counts them. */
 /* Channels per run the draws' autocovariances are kept for (force, pmu, p1). */
 #define ID_NCH 3
 
@@ -219,20 +210,50 @@ static long nw_lag(const pf_id_options *o, long T) {
   return nw < T ? nw : T - 1;
 }
 
-static long hac_lag_of(const pf_id_options *o, const double *rc, long T, int lengthen) {
-  const long nw = nw_lag(o, T), cap = T / 4;
+/* The Bartlett lag of one channel's residuals rc[0..T-1]: options.hac_lag if set, else
+ * 4 (T/100)^(2/9) (Newey-West's rule); if `lengthen` (the run's force residuals are
+ * serially correlated beyond what the angle error explains: the serial-correlation
+ * misfit test fires) lengthened to 3 x the first lag at which the residuals'
+ * autocorrelation falls inside its white-noise band 2/sqrt(T) when that is longer
+ * (coloured noise: AR(1) force noise of correlation time tau crosses the band near 2-3
+ * tau, and the Bartlett weights need a lag several times the correlation time to keep
+ * most of it), at most hac_lag_max_frac x T (*capped = 1 where the residuals are still
+ * correlated at a third of that: the lag cannot cover their correlation). Not without
+ * the test: the encoder's held offsets correlate the residuals of a right model too, and
+ * B_angle already counts them. */
+static long hac_lag_of(const pf_id_options *o, const double *rc, long T, int lengthen, int *capped) {
+  const long nw = nw_lag(o, T), cap = (long)floor(o->hac_lag_max_frac * (double)T);
+  if (capped) *capped = 0;
   if (o->hac_lag > 0 || !lengthen) return nw;
   double g0 = 0;
   for (long i = 0; i < T; i++) g0 += rc[i] * rc[i];
   const double band = 2.0 / sqrt((double)T);
   long l0 = 1;
-  for (; g0 > 0 && l0 <= cap / 3; l0++) {
+  int crossed = !(g0 > 0);
+  for (; !crossed && l0 <= cap / 3; l0++) {
     double g = 0;
     for (long i = 0; i + l0 < T; i++) g += rc[i] * rc[i + l0];
-    if (fabs(g / g0) < band) break;
+    if (fabs(g / g0) < band) crossed = 1;
+    if (crossed) break;
   }
+  if (!crossed && capped) *capped = 1;
   const long L = 3 * l0 > nw ? 3 * l0 : nw;
-  return L < cap ? L : (cap > 0 ? cap : 0);
+  return L < cap ? L : (cap > nw ? cap : nw);
+}
+
+/* The longest lag hac_lag_of can give any channel of any run of r (whether or not the
+ * run's misfit test fires): the lags the angle-error draws keep, so that their
+ * autocovariances come off the residuals' at every lag the HAC uses. */
+static int hac_lag_bound(const id_prob *P, const double *r) {
+  long lmax = 1;
+  for (int k = 0; k < P->nruns; k++) {
+    const long T = (long)P->runs[k].data->n;
+    for (int c = 0; c < 1 + P->use_pmu[k] + P->use_p1[k]; c++) {
+      const long L = hac_lag_of(P->o, r + P->off[k] + c * T, T, 1, NULL);
+      if (L > lmax) lmax = L;
+    }
+  }
+  return (int)lmax;
 }
 
 /* B += the long-run covariance of the scores J^T r for residuals that are a stationary
@@ -252,10 +273,12 @@ static long hac_lag_of(const pf_id_options *o, const double *rc, long T, int len
  * a stretch of constant angle correlates the residuals of a right model, most in open
  * loop: counted twice, the replayed designs' zeta and omega_n s.e. came out 10-17 %
  * larger). */
-static void stationary_hac(const id_prob *P, const double *J, const double *r, const pf_id_result *res,
-                           const angle_stats *as, double *B, int *lag_out) {
+static void stationary_hac(const id_prob *P, const double *J, const double *r, pf_id_result *res,
+                           const angle_stats *as, double *B) {
   const int n = P->n;
-  *lag_out = 0;
+  res->hac_lag = 0;
+  res->hac_capped = 0;
+  res->hac_edf = INFINITY;
   for (int k = 0; k < P->nruns; k++) {
     const long T = (long)P->runs[k].data->n;
     const int nch = 1 + P->use_pmu[k] + P->use_p1[k];
@@ -264,8 +287,12 @@ static void stationary_hac(const id_prob *P, const double *J, const double *r, c
                          id_lag1_limit(P->o, mf->lag1_sd, T);
     for (int c = 0; c < nch; c++) {
       const double *rc = r + P->off[k] + c * T, *Jc = J + (P->off[k] + c * T) * n;
-      const long L = hac_lag_of(P->o, rc, T, coloured);
-      if (L > *lag_out) *lag_out = (int)L;
+      int capped = 0;
+      const long L = hac_lag_of(P->o, rc, T, coloured, &capped);
+      if (L > res->hac_lag) res->hac_lag = (int)L;
+      if (capped && !res->hac_capped) res->hac_capped = k + 1;
+      /* equivalent degrees of freedom of a Bartlett lag-window estimate at frequency 0 */
+      if (L > 0) res->hac_edf = fmin(res->hac_edf, 1.5 * (double)T / (double)L);
       for (long l = 0; l <= L && l < T; l++) {
         double g = 0, S[PF_ID_MAXP * PF_ID_MAXP] = {0};
         for (long i = 0; i + l < T; i++) g += rc[i] * rc[i + l];
@@ -548,8 +575,7 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
     for (int k = 0; k < P->nruns; k++) any |= res->angle[k].sigma_rad > 0;
     angle_stats as = {0};
     int have_as = 0;
-    for (int k = 0; k < P->nruns; k++)
-      as.lmax = (int)fmax(as.lmax, fmax(1, nw_lag(P->o, (long)P->runs[k].data->n)));
+    as.lmax = hac_lag_bound(P, r);
     if (any && P->o->input_draws > 0) {
       double Bin[PF_ID_MAXP * PF_ID_MAXP];
       const int sa = angle_meat(P, L, x, J, r, Ai, res, Bin, &as);
@@ -570,18 +596,21 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
         return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the angle-error draws");
       }
     }
-    stationary_hac(P, J, r, res, have_as ? &as : NULL, B, &res->hac_lag);
+    stationary_hac(P, J, r, res, have_as ? &as : NULL, B);
     double Bc[PF_ID_MAXP * PF_ID_MAXP];
     memcpy(Bc, B, sizeof Bc);
     if (have_as && id_chol(Bc, n) != 0) { /* the draws explain more than the residuals hold */
       memset(B, 0, sizeof B);
-      stationary_hac(P, J, r, res, NULL, B, &res->hac_lag);
+      stationary_hac(P, J, r, res, NULL, B);
     }
     free(as.acov);
     for (int i = 0; i < n * n; i++) B[i] *= (double)m / (double)(m - n);
     sandwich(Ai, B, n, C);
     for (int i = 0; i < n * n; i++) C[i] += Cin[i];
     for (int j = 0; j < n; j++) res->input_var_share[j] = C[j * n + j] > 0 ? Cin[j * n + j] / C[j * n + j] : 0;
+    /* B_HAC is an estimate with hac_edf degrees of freedom (a long lag averages few
+     * independent stretches): the intervals take t at those, not at m - n */
+    if (res->hac_edf < (double)res->dof) res->tcrit = gsl_cdf_tdist_Pinv(0.975, res->hac_edf);
   }
   to_si(P, x, C, res);
   return PF_OK;

@@ -265,17 +265,40 @@ static void flag_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs, 
       sb_printf(s, "WARNING: %s = %s ended on a bound of [%s, %s]: the bound, not the data, "
                    "determines it and its interval is not meaningful\n", d->name, v, a, b);
     }
-    if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < res->nonlin_limit)
-      sb_printf(s, "WARNING: the 95 %% interval of %s is too short: towards one of its ends the "
-                   "cost, re-fitted over the other parameters, rises by only %.2g x what the "
-                   "linearisation predicts; values beyond it fit almost as well\n", d->name,
-                res->nonlin[j]);
-    else if (res->flags[j] & PF_ID_FLAG_NONLIN)
+    if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < res->nonlin_limit) {
+      char pt[512];
+      sb_printf(s, "WARNING: %s\n", id_probe_text(res, j, pt, sizeof pt));
+    } else if (res->flags[j] & PF_ID_FLAG_NONLIN)
       sb_printf(s, "WARNING: the 95 %% interval of %s is not reliable: fitted to slow motion "
                    "only, the flow coefficients trade off along a valley of near-equal cost "
                    "that the local interval does not see; what would help: %s\n", d->name,
                 pf_id_advice(res, runs, nruns, j, adv, sizeof adv));
   }
+}
+
+char *id_probe_text(const pf_id_result *res, int j, char *buf, size_t len) {
+  const char *nm = pf_param_info(res->idx[j])->name;
+  char at[64] = "one of its ends";
+  if (isfinite(res->nonlin_at[j])) {
+    char v[48];
+    id_show(res->idx[j], res->nonlin_at[j], v, sizeof v);
+    snprintf(at, sizeof at, "%s = %s", nm, v);
+  }
+  if (res->nonlin_end[j] == PF_ID_PROBE_NOSIM)
+    snprintf(buf, len, "the 95 %% interval of %s is not reliable: at %s, inside it (the other "
+                       "parameters following their correlation), the model cannot be simulated, "
+                       "so how well values there fit is unknown", nm, at);
+  else if (res->nonlin_end[j] == PF_ID_PROBE_BELOW)
+    snprintf(buf, len, "the 95 %% interval of %s is not reliable: at %s, inside it, the cost "
+                       "(re-fitted over the other parameters) is lower than at the estimate: the "
+                       "fit did not end at a minimum along that direction; refit with --starts "
+                       "or from there", nm, at);
+  else
+    snprintf(buf, len, "the 95 %% interval of %s is too short: towards %s the cost, re-fitted "
+                       "over the other parameters, rises by only %.2g x what the linearisation "
+                       "predicts (limit %.2g); values beyond it fit almost as well", nm, at,
+             res->nonlin[j], res->nonlin_limit);
+  return buf;
 }
 
 /* Buffer versions for the report (id_internal.h). */

@@ -207,6 +207,7 @@ void pf_id_default_options(pf_id_options *o) {
   o->cov_method = PF_ID_COV_ROBUST;
   o->input_draws = 32;
   o->hac_lag = 0;
+  o->hac_lag_max_frac = 0.25;
   o->misfit_alpha = 1e-3;
   o->autocorr_limit = 0.2;
   o->fail_s2_factor = 10;

@@ -189,6 +189,10 @@ typedef struct pf_id_options {
   int hac_lag;           /* HAC (Bartlett) lag in samples; 0 (default) = 4 (T/100)^(2/9),
                             lengthened to the residuals' correlation time when the
                             serial-correlation test fires (docs/identify.md) */
+  double hac_lag_max_frac; /* the lengthened HAC lag is at most this x the run's samples,
+                            in (0, 0.5]; default 0.25. A lag L of T samples leaves the
+                            long-run variance 1.5 T / L equivalent degrees of freedom
+                            (res->hac_edf), which the intervals' t takes */
   double misfit_alpha;   /* false-alarm rate of each misfit test, default 1e-3 */
   double autocorr_limit; /* |lag-1 autocorrelation| of the residuals beyond what the angle
                             error explains that warns, def. 0.2 */
@@ -210,6 +214,14 @@ typedef struct pf_id_options {
   pf_id_starts_fn starts_cb; /* may be NULL; progress of parallel starts */
   void *starts_user;
 } pf_id_options;
+
+/* What decided an interval probe's ratio (res->nonlin_end). */
+typedef enum pf_id_probe {
+  PF_ID_PROBE_RISE = 0,  /* the cost rose there (ratio >= 0) or not probed */
+  PF_ID_PROBE_NOSIM = 1, /* the model could not be simulated there (ratio 0) */
+  PF_ID_PROBE_BELOW = 2  /* the cost there is below the estimate's (ratio < 0): the fit did
+                            not end at a minimum along that path */
+} pf_id_probe;
 
 /* Fills *o with the defaults above. */
 void pf_id_default_options(pf_id_options *o);
@@ -327,7 +339,7 @@ typedef struct pf_id_result {
   double autocorr_limit;        /* |lag-1 autocorrelation| that warned (from the options) */
   long m;                       /* residuals */
   long dof;                     /* m - n */
-  double tcrit;                 /* t_{0.975, m-n} */
+  double tcrit;                 /* t_{0.975, m-n}, or at hac_edf if fewer (robust) */
   double cost;                  /* 1/2 sum rho(r^2) at the estimate (weighted) */
   double s2;                    /* sum r^2 / (m - n) (reduced chi-square) */
   double rmse_force_N;          /* over all samples of all runs */
@@ -352,12 +364,22 @@ typedef struct pf_id_result {
   int cov_method;               /* PF_ID_COV_* used */
   double se_classic[PF_ID_MAXP];/* s^2 (J^T J)^-1 standard errors, SI, for comparison */
   int hac_lag;                  /* longest HAC lag used (0 with CLASSIC) */
+  double hac_edf;               /* equivalent degrees of freedom of the HAC long-run
+                                   variance, min over runs and channels of 1.5 T / L
+                                   (INFINITY with CLASSIC); tcrit is t(0.975, min(dof,
+                                   hac_edf)) */
+  int hac_capped;               /* k + 1: run k's residuals are still correlated at the
+                                   longest lag allowed (hac_lag_max_frac): the intervals
+                                   may be too narrow (a warning); 0: none */
   int input_draws;              /* angle-error realisations used (0: none / unknown) */
   double input_var_share[PF_ID_MAXP]; /* share of each variance due to the angle error */
   int slow_motion;              /* 1: no run changes the angle faster than 100 deg/s */
   double nonlin[PF_ID_MAXP];    /* profiled cost rise at the interval's lower-rising end
                                    over the quadratic model's (1 = linear; 0 = the model
-                                   failed there; NaN = not probed) */
+                                   failed there; < 0: the cost there is below the
+                                   estimate's; NaN = not probed) */
+  int nonlin_end[PF_ID_MAXP];   /* what decided nonlin[j] (pf_id_probe) */
+  double nonlin_at[PF_ID_MAXP]; /* parameter j's value (SI) at that end (NaN: not probed) */
   pf_id_angle_error angle[PF_ID_MAXRUNS];
   int angle_unknown;            /* 1 if some run's encoder step is unknown */
   /* misfit */

@@ -170,22 +170,29 @@ static inline int rig_recording(const pf_params *truth, rig_angle_fn angle, doub
   return rig_record(&c, seed, name, d);
 }
 
-/* Fits all six to recording d from the start in *start (default options, the encoder
+/* Fits all six to recording d from the start in *start with the options *o (the encoder
  * step enc_deg given); res and err as pf_identify (the error is printed). */
-static inline int rig_fit(const pf_run_data *d, const pf_params *start, double enc_deg,
-                   pf_id_result *res, pf_error *err) {
+static inline int rig_fit_opt(const pf_run_data *d, const pf_params *start, double enc_deg,
+                              const pf_id_options *o, pf_id_result *res, pf_error *err) {
   pf_id_run run;
   memset(&run, 0, sizeof run);
   run.data = d;
   run.params = *start;
   pf_id_spec spec;
   int st = pf_id_spec_init(&spec, NULL, &run.params, err);
-  pf_id_options o;
-  pf_id_default_options(&o);
-  o.alpha1_step_rad = enc_deg * PF_PI / 180;
-  if (!st) st = pf_identify(&run, 1, &spec, &o, res, err);
+  pf_id_options oo = *o;
+  oo.alpha1_step_rad = enc_deg * PF_PI / 180;
+  if (!st) st = pf_identify(&run, 1, &spec, &oo, res, err);
   if (st) fprintf(stderr, "%s: %s\n", d->path, err->msg);
   return st;
+}
+
+/* rig_fit_opt with the default options. */
+static inline int rig_fit(const pf_run_data *d, const pf_params *start, double enc_deg,
+                   pf_id_result *res, pf_error *err) {
+  pf_id_options o;
+  pf_id_default_options(&o);
+  return rig_fit_opt(d, start, enc_deg, &o, res, err);
 }
 
 #endif
