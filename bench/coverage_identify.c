@@ -133,7 +133,7 @@ typedef struct study {
   int start_truth;
   /* per recording */
   int *st, *verdict, *misfit, (*flags)[PF_ID_MAXP];
-  double (*z)[PF_ID_MAXP], (*zc)[PF_ID_MAXP], *s2, *s2e, *lag1, *lag1e, *wall;
+  double (*z)[PF_ID_MAXP], (*zc)[PF_ID_MAXP], (*rse)[PF_ID_MAXP], (*probe)[PF_ID_MAXP], *s2, *s2e, *lag1, *lag1e, *wall;
   int *hac_lag;
   double *tcrit;       /* the interval's t of each fit (res->tcrit: t at the HAC's dof) */
   int np, idx[PF_ID_MAXP]; /* the fit set: set once by main before the workers start */
@@ -197,6 +197,7 @@ static int one(size_t r, int thread, void *user) {
       S->flags[r][j] = res->flags[j];
       S->z[r][j] = res->cov_ok ? e / res->se[j] : NAN;
       S->zc[r][j] = res->cov_ok ? e / res->se_classic[j] : NAN;
+      S->rse[r][j] = res->rse[j], S->probe[r][j] = res->nonlin[j];
     }
     snprintf(S->msg[r], sizeof S->msg[r], "%.250s", res->verdict_msg);
   }
@@ -270,6 +271,10 @@ static void report(const study *S, int verbose) {
       printf(" s2 %.4f (exp %.4f) lag1 %.3f (exp %.3f) misfit %d hac lag %d t %.3f  z:", S->s2[r],
              S->s2e[r], S->lag1[r], S->lag1e[r], S->misfit[r], S->hac_lag[r], S->tcrit[r]);
       for (int j = 0; j < S->np; j++) printf(" %6.2f", S->z[r][j]);
+      printf("\n          rel. s.e. %%:");
+      for (int j = 0; j < S->np; j++) printf(" %6.3g", 100 * S->rse[r][j]);
+      printf("  probe ratio:");
+      for (int j = 0; j < S->np; j++) printf(" %5.2f", S->probe[r][j]);
       printf("\n");
       if (S->msg[r][0] && S->verdict[r]) printf("          %.200s\n", S->msg[r]);
     }
@@ -320,6 +325,8 @@ int main(int argc, char **argv) {
   S.flags = calloc((size_t)S.n, sizeof *S.flags);
   S.z = calloc((size_t)S.n, sizeof *S.z);
   S.zc = calloc((size_t)S.n, sizeof *S.zc);
+  S.rse = calloc((size_t)S.n, sizeof *S.rse);
+  S.probe = calloc((size_t)S.n, sizeof *S.probe);
   S.s2 = calloc((size_t)S.n, sizeof *S.s2);
   S.s2e = calloc((size_t)S.n, sizeof *S.s2e);
   S.lag1 = calloc((size_t)S.n, sizeof *S.lag1);
@@ -328,7 +335,7 @@ int main(int argc, char **argv) {
   S.hac_lag = calloc((size_t)S.n, sizeof *S.hac_lag);
   S.tcrit = calloc((size_t)S.n, sizeof *S.tcrit);
   S.msg = calloc((size_t)S.n, sizeof *S.msg);
-  if (!S.st || !S.verdict || !S.misfit || !S.flags || !S.z || !S.zc || !S.s2 || !S.s2e || !S.lag1 || !S.lag1e ||
+  if (!S.st || !S.verdict || !S.misfit || !S.flags || !S.z || !S.zc || !S.rse || !S.probe || !S.s2 || !S.s2e || !S.lag1 || !S.lag1e ||
       !S.wall || !S.hac_lag || !S.tcrit || !S.msg)
     return fprintf(stderr, "coverage_identify: out of memory\n"), 1;
   { /* the fit set, once: the workers only read it (each writing it raced) */
@@ -341,7 +348,7 @@ int main(int argc, char **argv) {
   }
   pf_parallel_for((size_t)S.n, nthr, one, &S, NULL, NULL);
   report(&S, verbose);
-  free(S.st), free(S.verdict), free(S.misfit), free(S.flags), free(S.z), free(S.zc);
+  free(S.st), free(S.verdict), free(S.misfit), free(S.flags), free(S.z), free(S.zc), free(S.rse), free(S.probe);
   free(S.s2), free(S.s2e), free(S.lag1), free(S.lag1e), free(S.wall), free(S.hac_lag), free(S.tcrit), free(S.msg);
   return 0;
 }

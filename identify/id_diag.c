@@ -19,7 +19,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#define EDGE_RATE 1.745   /* rad/s (100 deg/s): faster than this is a step, not slow motion */
 #define EDGE_WINDOW 0.1   /* s after a step's start inspected for residual structure */
 
 /* Lag-1 autocorrelation, Durbin-Watson and Ljung-Box of x[0..T-1]. */
@@ -55,8 +54,8 @@ static void edges(const pf_run_data *d, const double *x, double alpha, pf_id_mis
     const long a = i >= 10 ? i - 10 : 0, b = i + 10 < T ? i + 10 : T - 1;
     const double rate = b > a ? fabs(d->alpha1_rad[b] - d->alpha1_rad[a]) /
                                     (d->time_s[b] - d->time_s[a]) : 0;
-    if (rate > EDGE_RATE && !moving) t_end = d->time_s[i] + EDGE_WINDOW;
-    moving = rate > EDGE_RATE;
+    if (rate > ID_STEP_RATE_RAD_S && !moving) t_end = d->time_s[i] + EDGE_WINDOW;
+    moving = rate > ID_STEP_RATE_RAD_S;
     if (moving && d->time_s[i] + EDGE_WINDOW > t_end) t_end = d->time_s[i] + EDGE_WINDOW;
     if (d->time_s[i] <= t_end) se += x[i] * x[i], ne++;
     else so += x[i] * x[i], no++;
@@ -94,7 +93,7 @@ static void misfit(const id_prob *P, const double *r, pf_id_result *res) {
      * autocorr_limit, or than that correlation's spread over the draws and the sampling
      * error of a lag-1 estimate (1/sqrt(T)) allow at misfit_alpha, if wider */
     res->mf[k].lag1_limit = id_lag1_limit(o, res->mf[k].lag1_sd, (long)d->n);
-    if (fabs(res->mf[k].lag1 - res->mf[k].lag1_expected) > res->mf[k].lag1_limit)
+    if (id_lag1_fires(res->mf[k].lag1, res->mf[k].lag1_expected, res->mf[k].lag1_limit))
       res->misfit |= PF_ID_MISFIT_AUTOCORR;
     if (res->mf[k].edge_ratio > res->mf[k].edge_limit) res->misfit |= PF_ID_MISFIT_EDGES;
   }
@@ -127,11 +126,10 @@ static void pair_combo(pf_id_result *res, int i, int j, pf_id_pair *pr) {
   pr->rse_worst = sqrt(lmax) * sqrt(wi * wi + wj * wj) / (mw > 0 ? mw : 1);
 }
 
-/* Fastest angle change over all runs, rad/s (over 10 samples, as the advice measures it). */
-static double max_angle_rate(const id_prob *P) {
+double id_max_angle_rate(const pf_id_run *runs, int nruns) {
   double mx = 0;
-  for (int k = 0; k < P->nruns; k++) {
-    const pf_run_data *d = P->runs[k].data;
+  for (int k = 0; k < nruns; k++) {
+    const pf_run_data *d = runs[k].data;
     for (size_t i = 10; i < d->n; i++)
       mx = fmax(mx, fabs(d->alpha1_rad[i] - d->alpha1_rad[i - 10]) / (d->time_s[i] - d->time_s[i - 10]));
   }
@@ -144,7 +142,15 @@ static void flags(const id_prob *P, pf_id_result *res) {
   /* Slow motion only: the flow coefficients trade off along a long valley of near-equal
    * cost that local intervals cannot see (docs/identify.md, Coverage: 8-s runs of
    * 0.25-Hz motion put the truth 15-26 s.e. outside intervals the probes passed). */
-  res->slow_motion = max_angle_rate(P) < EDGE_RATE;
+  res->slow_motion = id_max_angle_rate(P->runs, P->nruns) < ID_STEP_RATE_RAD_S;
+  /* ... in closed loop, where the controller ties the flow to the force error. A replayed
+   * valve command drives the flow itself: at a fixed angle with V_ref levels every 0.2 s
+   * (the stress study's openloop35) C and b have rel. s.e. 0.05-0.34 % and 0.15-1.4 %,
+   * probe ratios 0.98-1.00 at both ends of every interval and hold the truth like the
+   * others (59 and 56 of 60): the flag said "not reliable" of the best-determined pair.
+   * Replayed runs keep the probes' local check. */
+  int closed_only = 1;
+  for (int k = 0; k < P->nruns; k++) closed_only &= !P->runs[k].replay;
   res->corr_limit = o->corr_limit;
   res->rse_limit = o->rse_limit;
   res->nonlin_limit = o->nonlin_limit;
@@ -169,7 +175,7 @@ static void flags(const id_prob *P, pf_id_result *res) {
       f |= PF_ID_FLAG_NOCOV;
     }
     if (res->nonlin[j] < o->nonlin_limit) f |= PF_ID_FLAG_NONLIN;
-    if (res->slow_motion && res->cov_ok && !strncmp(pf_param_info(res->idx[j])->name, "flow.", 5))
+    if (res->slow_motion && closed_only && res->cov_ok && !strncmp(pf_param_info(res->idx[j])->name, "flow.", 5))
       f |= PF_ID_FLAG_NONLIN;
     const double tolb = 1e-6 * P->scale[j];
     if (fabs(res->value[j] - res->lo[j]) <= tolb || fabs(res->value[j] - res->hi[j]) <= tolb)
@@ -221,8 +227,9 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
     }
   if (res->misfit) warn = 1, why(res, "the model does not fit the data well (misfit warnings)");
   if (res->misfit & PF_ID_MISFIT_AUTOCORR) /* a model error or coloured sensor noise */
-    why(res, "serially correlated residuals: the intervals may be too narrow (about 90 %% "
-             "coverage with force noise correlated over 5-50 ms)");
+    why(res, "serially correlated residuals: the intervals may be too narrow (with force noise "
+             "correlated over 20-50 ms, 92-100 %% of the 95 %% intervals held the truth, "
+             "docs/identify.md)");
   if (res->hac_capped)
     warn = 1, why(res, "run %d: the residuals stay correlated beyond the longest HAC lag allowed "
                        "(%d samples, hac_lag_max_frac of the run): the intervals may be too narrow; "
@@ -239,9 +246,10 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
       warn = 1, why(res, "%s", id_probe_text(res, j, pt, sizeof pt));
     } else if (res->flags[j] & PF_ID_FLAG_NONLIN)
       warn = 1, why(res, "the interval of %s is not reliable: the runs have only slow motion "
-                         "(no angle change faster than 100 deg/s), where the flow coefficients "
+                         "(no angle change faster than %.0f deg/s), where the flow coefficients "
                          "trade off along a valley the local interval does not see; add fast "
-                         "flexion steps", pf_param_info(res->idx[j])->name);
+                         "flexion steps", pf_param_info(res->idx[j])->name,
+                    ID_STEP_RATE_RAD_S * 180 / PF_PI);
   }
   res->verdict = failed ? PF_ID_VERDICT_FAILED : warn ? PF_ID_VERDICT_WARNING : PF_ID_VERDICT_OK;
   const size_t l = strlen(res->verdict_msg);

@@ -736,8 +736,9 @@ static int finish(const id_prob *P, id_lane *L, const double *x, double *r, pf_i
     snprintf(res->cov_msg, sizeof res->cov_msg, "the Jacobian cannot be evaluated at the estimate");
   } else {
     id_sv_diagnostic(J, m, n, res);
-    st = id_covariance(P, L, x, J, r, res, err);
-    if (!st) st = id_nonlinearity(P, L, x, J, res, err);
+    double Ai[PF_ID_MAXP * PF_ID_MAXP];
+    st = id_covariance(P, L, x, J, r, res, Ai, err);
+    if (!st) st = id_nonlinearity(P, L, x, J, Ai, res, err);
   }
   free(J);
   if (!st) id_diagnose(P, r, res);

@@ -96,9 +96,11 @@ pf_status id_angle_errors(const pf_id_run *runs, int nruns, const pf_id_options 
 /* Covariance at the estimate x from the Jacobian J and residuals r (both weighted):
  * classic and robust (stationary HAC + propagated angle error), se, intervals, correlations,
  * variance shares, s2_expected, s2_angle_var and each run's lag1_expected / lag1_sd (the
- * misfit tests' right-model reference). Uses lane L's workspace for the angle-error draws. */
+ * misfit tests' right-model reference). Uses lane L's workspace for the angle-error draws.
+ * Ai (n x n, may be NULL): (J^T J)^-1 in the scaled variables, set where res->cov_ok (the
+ * interval probes' profile paths use the same inverse). */
 pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const double *J,
-                  const double *r, pf_id_result *res, pf_error *err);
+                  const double *r, pf_id_result *res, double *Ai, pf_error *err);
 
 /* Lag-1 autocorrelation of x[0..T-1] (mean removed; 0 if x is constant), and the
  * |lag-1 - expected| that the serial-correlation test warns above: autocorr_limit, or
@@ -109,9 +111,21 @@ double id_lag1_limit(const pf_id_options *o, double sd, long T);
 
 /* Interval probes (id_nonlin.c): res->nonlin[j], the profiled cost rise at the lower end
  * of parameter j's interval over the quadratic model's (needs res->cov_ok; NaN otherwise
- * or with options.nonlin_limit = 0). PF_OK or PF_ERR_NOMEM. */
+ * or with options.nonlin_limit = 0). Ai: (J^T J)^-1 from id_covariance. PF_OK or
+ * PF_ERR_NOMEM. */
 pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const double *J,
-                          pf_id_result *res, pf_error *err);
+                          const double *Ai, pf_id_result *res, pf_error *err);
+
+/* The serial-correlation misfit test: the lag-1 autocorrelation of a run's force
+ * residuals differs from what the angle error explains by more than its limit (NaN
+ * never fires). One rule for the test, the HAC's lag and the summary. */
+int id_lag1_fires(double lag1, double expected, double limit);
+
+/* An angle change faster than this (rad/s, 100 deg/s, over 10 samples) is a step, not
+ * slow motion: the edge test, the slow-motion flag and the advice share it. */
+#define ID_STEP_RATE_RAD_S 1.7453292519943295
+/* Fastest angle change over all runs, rad/s, over 10 samples (id_diag.c). */
+double id_max_angle_rate(const pf_id_run *runs, int nruns);
 
 /* Misfit tests, correlated pairs, flags and the overall verdict. */
 void id_diagnose(const id_prob *P, const double *r, pf_id_result *res);

@@ -138,18 +138,13 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
 }
 
 pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const double *J,
-                          pf_id_result *res, pf_error *err) {
+                          const double *Ai, pf_id_result *res, pf_error *err) {
   const int n = P->n;
   const long m = P->m;
   for (int j = 0; j < n; j++) res->nonlin[j] = NAN;
-  if (!res->cov_ok || !(P->o->nonlin_limit > 0)) return PF_OK;
-  /* A^-1 of the weighted Jacobian at the estimate: the quadratic model's profile paths */
-  double A[PF_ID_MAXP * PF_ID_MAXP] = {0}, Ai[PF_ID_MAXP * PF_ID_MAXP];
-  for (long i = 0; i < m; i++)
-    for (int a = 0; a < n; a++)
-      for (int b = 0; b <= a; b++) A[a * n + b] += J[i * n + a] * J[i * n + b];
-  if (id_chol(A, n) != 0) return PF_OK;
-  id_chol_inverse(A, n, Ai);
+  /* Ai = A^-1 of the weighted Jacobian at the estimate (id_covariance's): the quadratic
+   * model's profile paths */
+  if (!res->cov_ok || !Ai || !(P->o->nonlin_limit > 0)) return PF_OK;
   probe pr = {L, x, malloc((size_t)m * sizeof(double)), J, 0};
   if (!pr.r) {
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the interval probes");

@@ -174,6 +174,10 @@ double id_lag1(const double *x, long T) {
   return c0 > 0 ? c1 / c0 : 0;
 }
 
+int id_lag1_fires(double lag1, double expected, double limit) {
+  return fabs(lag1 - expected) > limit;
+}
+
 double id_lag1_limit(const pf_id_options *o, double sd, long T) {
   const double z = gsl_cdf_ugaussian_Qinv(o->misfit_alpha / 2);
   return fmax(o->autocorr_limit, z * sqrt(sd * sd + 1.0 / (double)T));
@@ -283,8 +287,8 @@ static void stationary_hac(const id_prob *P, const double *J, const double *r, p
     const long T = (long)P->runs[k].data->n;
     const int nch = 1 + P->use_pmu[k] + P->use_p1[k];
     const pf_id_misfit *mf = &res->mf[k];
-    const int coloured = fabs(id_lag1(r + P->off[k], T) - mf->lag1_expected) >
-                         id_lag1_limit(P->o, mf->lag1_sd, T);
+    const int coloured = id_lag1_fires(id_lag1(r + P->off[k], T), mf->lag1_expected,
+                                       id_lag1_limit(P->o, mf->lag1_sd, T));
     for (int c = 0; c < nch; c++) {
       const double *rc = r + P->off[k] + c * T, *Jc = J + (P->off[k] + c * T) * n;
       int capped = 0;
@@ -531,7 +535,7 @@ static void to_si(const id_prob *P, const double *x, const double *covx, pf_id_r
 }
 
 pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const double *J,
-                  const double *r, pf_id_result *res, pf_error *err) {
+                  const double *r, pf_id_result *res, double *Ai_out, pf_error *err) {
   const int n = P->n;
   const long m = P->m;
   double A[PF_ID_MAXP * PF_ID_MAXP], Ai[PF_ID_MAXP * PF_ID_MAXP], C[PF_ID_MAXP * PF_ID_MAXP];
@@ -565,6 +569,7 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
                         "is zero): leave it out of --fit", pf_param_info(P->idx[j])->name);
     return PF_OK;
   }
+  if (Ai_out) memcpy(Ai_out, Ai, (size_t)n * (size_t)n * sizeof *Ai_out);
   for (int i = 0; i < n * n; i++) C[i] = res->s2 * Ai[i];
   for (int j = 0; j < n; j++)
     res->se_classic[j] = sqrt(C[j * n + j]) * fabs(id_dpdx(P, j, x[j]));

@@ -19,7 +19,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define STEP_RATE 1.745 /* rad/s (100 deg/s): a faster angle change counts as a step */
 
 typedef struct sbuf {
   char *b;
@@ -63,12 +62,9 @@ static void data_content(const pf_id_run *runs, int nruns, content *c) {
     for (size_t i = 0; i < d->n; i++) {
       c->amin = fmin(c->amin, d->alpha1_rad[i]);
       c->amax = fmax(c->amax, d->alpha1_rad[i]);
-      if (i >= 10) {
-        const double r = fabs(d->alpha1_rad[i] - d->alpha1_rad[i - 10]) / (d->time_s[i] - d->time_s[i - 10]);
-        c->max_rate = fmax(c->max_rate, r);
-      }
     }
   }
+  c->max_rate = id_max_angle_rate(runs, nruns);
 }
 
 char *pf_id_advice(const pf_id_result *res, const pf_id_run *runs, int nruns, int j, char *buf,
@@ -81,7 +77,7 @@ char *pf_id_advice(const pf_id_result *res, const pf_id_run *runs, int nruns, in
   const char *nm = pf_param_info(res->idx[j])->name;
   const double rate_deg = c.max_rate * 180 / PF_PI;
   if (!strncmp(nm, "valve.", 6)) {
-    if (c.max_rate < STEP_RATE)
+    if (c.max_rate < ID_STEP_RATE_RAD_S)
       sb_printf(&s, "the runs contain only slow motion (fastest angle change %.0f deg/s): fast "
                     "flexion steps (ramps of about 80 ms) excite the valve dynamics", rate_deg);
     else if (!c.p1)
@@ -94,7 +90,7 @@ char *pf_id_advice(const pf_id_result *res, const pf_id_run *runs, int nruns, in
     if (!c.pmu)
       sb_printf(&s, "the runs have no muscle pressure: a measured pmu_Pa channel observes the "
                     "flow into the muscle");
-    if (c.max_rate < STEP_RATE)
+    if (c.max_rate < ID_STEP_RATE_RAD_S)
       sb_printf(&s, "%sthe runs contain only slow motion (fastest angle change %.0f deg/s), "
                     "where C and b trade off: fast flexion steps (ramps of about 80 ms) drive "
                     "the flow through its choked and unchoked ranges", c.pmu ? "" : "; ", rate_deg);
@@ -128,16 +124,16 @@ static void misfit_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs
   for (int k = 0; k < nruns && k < res->nruns; k++) {
     const pf_id_misfit *mf = &res->mf[k];
     const char *b = base_name(runs[k].data->path);
-    if (fabs(mf->lag1 - mf->lag1_expected) > mf->lag1_limit)
+    if (id_lag1_fires(mf->lag1, mf->lag1_expected, mf->lag1_limit))
       sb_printf(s, "WARNING: misfit: %s: force residuals are serially correlated: lag-1 "
                    "autocorrelation %.3f (%.3f of it expected from the encoder's held offsets; "
                    "Durbin-Watson %.3f, Ljung-Box Q = %.4g over %d lags, p = %.2g), more than "
                    "%.3f beyond the expected: structure the model does not reproduce, or coloured "
                    "sensor noise. The intervals allow for the correlation (long-run variance of "
                    "stationary residuals, Bartlett lag up to %d samples, lengthened to the "
-                   "residuals' correlation time) but may still be too narrow: with force noise "
-                   "correlated over 5-50 ms they held the truth in about 90 %% of runs, not 95 %% "
-                   "(docs/identify.md)\n",
+                   "residuals' correlation time, t at its degrees of freedom) but may still be "
+                   "too narrow: with force noise correlated over 20-50 ms 92-100 %% of the 95 %% "
+                   "intervals held the truth (docs/identify.md)\n",
                 b, mf->lag1, mf->lag1_expected, mf->dw, mf->ljung_box, mf->lb_lags, mf->lb_p,
                 mf->lag1_limit, res->hac_lag);
     if (mf->edge_ratio > mf->edge_limit)

@@ -3,9 +3,10 @@
  * rig-like 2-s steps recording (tests/identify/rig_recording.h) with AR(1) force noise of
  * 20 ms correlation time added (0.05 N stationary, on top of the white 0.05 N): in the
  * stress study (docs/identify.md, Coverage) such noise left the robust intervals holding
- * the truth in about 90 % of runs instead of 95 % even with the HAC lag lengthened to the
- * residuals' correlation time (residuals that sum to zero at the estimate under-estimate
- * a long-run variance).
+ * the truth in about 90 % of runs instead of 95 % with the HAC lag lengthened to the
+ * residuals' correlation time and t at m - n (residuals that sum to zero at the estimate
+ * under-estimate a long-run variance, and a long lag leaves it few degrees of freedom);
+ * with t at those degrees of freedom 92-100 %.
  * Checks: the serial-correlation misfit fires, and both the verdict and the summary text
  * say that the intervals may be too narrow (not only that the model may be wrong); the
  * intervals take t at the long-run variance's equivalent degrees of freedom 1.5 T / lag
