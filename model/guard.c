@@ -268,13 +268,15 @@ static double transient_memory(const pf_model *m, pf_sim *s) {
   for (int j = 0; j < PF_GUARD_POINTS; j++) {
     size_t a, b, k = SIZE_MAX;
     window(s, j, &a, &b);
-    double xk = 1.0; /* the pressure ratio at k, lower is further from settled */
+    /* the largest relative drop |P1 - P_mu| / max(P1, P_mu) (absolute pressures; the ratio
+     * is 1 minus it) as the fraction dk / mk, compared by products: no division a sample */
+    double dk = 0.0, mk = 1.0;
     for (size_t i = a; i < b; i++) {
-      const double P1 = tr->p1_Pa[i] + pa, Pm = tr->pmu_Pa[i] + pa;
-      const double x = P1 < Pm ? P1 / Pm : Pm / P1;
-      if (x < xk && taut_at(m, s, i)) { xk = x; k = i; }
+      const double P1 = tr->p1_Pa[i], Pm = tr->pmu_Pa[i];
+      const double d = fabs(P1 - Pm), mx = (P1 > Pm ? P1 : Pm) + pa;
+      if (d * mk > dk * mx && taut_at(m, s, i)) { dk = d; mk = mx; k = i; }
     }
-    if (k == SIZE_MAX || !(xk < xl)) continue;
+    if (k == SIZE_MAX || !(1.0 - dk / mk < xl)) continue;
     double d;
     mem = fmax(mem, memory_at(m, s, k, 1, &d));
   }
