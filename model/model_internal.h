@@ -109,6 +109,14 @@ static inline double pf__muscle_terms(const pf__muscle_k *k, double l, double *d
   return k->elastic0 * (l - k->l_i) + ll * (k->Fq2 / s - k->Fq1);
 }
 static inline double pf__muscle_at(double F0, double dF_dp, double pg) { return F0 + dF_dp * pg; }
+/* The l-derivatives of pf__muscle_terms' F0 (returned, N/m) and dF_dp (*d_dFdp, m) at
+ * length l, for the simulation's time cubics: with s = sqrt(h^2 - l^2), ds/dl = -l/s,
+ * dF0/dl = elastic0 + 2 l (Fq2/s - Fq1) + l^3 Fq2 / s^3 and d(dF_dp)/dl = 2 l dFp_a. */
+static inline double pf__muscle_terms_dl(const pf__muscle_k *k, double l, double *d_dFdp) {
+  const double ll = l * l, s = sqrt(k->h2sq - ll);
+  *d_dFdp = 2.0 * l * k->dFp_a;
+  return k->elastic0 + 2.0 * l * (k->Fq2 / s - k->Fq1) + ll * l * k->Fq2 / (s * s * s);
+}
 static inline double pf__muscle_core(const pf__muscle_k *k, double l, double pg, double *r_out,
                                      double *V_out) {
   double dF_dp;
@@ -132,8 +140,11 @@ static inline double pf__spring_force(const pf_params *p, double C_att) {
   return p->spring.k_m * C_att + p->spring.F_m0;
 }
 /* F_x from the unclipped Fx0 = F_mu - spring force. */
+static inline double pf__tendon_clip_if(int unilateral, double Fx0) {
+  return (unilateral && Fx0 < 0.0) ? 0.0 : Fx0;
+}
 static inline double pf__tendon_clip(const pf_params *p, double Fx0) {
-  return (p->linkage.tendon == PF_TENDON_UNILATERAL && Fx0 < 0.0) ? 0.0 : Fx0;
+  return pf__tendon_clip_if(p->linkage.tendon == PF_TENDON_UNILATERAL, Fx0);
 }
 static inline double pf__tendon_tension(const pf_params *p, double Fmu, double C_att) {
   return pf__tendon_clip(p, Fmu - pf__spring_force(p, C_att));
@@ -172,13 +183,18 @@ static inline double pf__flow(const pf_model *m, double P1, double Pmu) {
   return pf__flow_k_eval(&m->fk, P1, Pmu);
 }
 
-/* Isothermal muscle pressure rate, Pa/s (docs/model.md section 8): R T G / V minus
- * Pmu dV/dt / V with muscle.volume_change (dV_dt is ignored otherwise). */
+/* Isothermal muscle pressure rate, Pa/s (docs/model.md section 8): (R T G minus
+ * Pmu dV/dt with muscle.volume_change; dV_dt is ignored otherwise) / V, from iV = 1/V
+ * (the simulation's time cubics carry 1/V: no division in the right-hand side). */
+static inline double pf__pressure_rate_iv(double RT, int volume_change, double G, double iV,
+                                          double Pmu, double dV_dt) {
+  double r = RT * G;
+  if (volume_change) r -= Pmu * dV_dt;
+  return r * iV;
+}
 static inline double pf__pressure_rate(double RT, int volume_change, double G, double V,
                                        double Pmu, double dV_dt) {
-  double r = RT * G / V;
-  if (volume_change) r -= Pmu * dV_dt / V;
-  return r;
+  return pf__pressure_rate_iv(RT, volume_change, G, 1.0 / V, Pmu, dV_dt);
 }
 
 /* s without its leading blanks and tabs and its trailing blanks, tabs, CR and LF; the

@@ -65,11 +65,26 @@ static inline __attribute__((always_inline)) int kin_at(ctx *c, const pf_geo *ge
 static inline double sat(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 static inline int sat_side(double v, double lo, double hi) { return v < lo ? -1 : (v > hi ? 1 : 0); }
 
+/* What the right-hand side is specialised on: per-run constants, so that the hot loop
+ * carries no branch for an absent feature (simulate.c instantiates the stages for each
+ * value; every other caller passes rhs_flags at run time, the same code). RF_UNI: a
+ * unilateral tendon (the clip); RF_VREF: a replayed command (no controller output in
+ * the state derivative); RF_PID: Ki or Kd nonzero (else u = Kp e, the same number as
+ * Kp e + 0 z_I + 0 de, and z_I never freezes). */
+enum { RF_UNI = 1, RF_VREF = 2, RF_PID = 4 };
+static inline int rhs_flags(const pf_model *m, const pf_sim *s) {
+  const pf_params *p = &m->p;
+  const int uni = p->linkage.tendon == PF_TENDON_UNILATERAL ? RF_UNI : 0;
+  if (s->has_vref) return uni | RF_VREF;
+  return uni | (p->controller.Ki != 0.0 || p->controller.Kd != 0.0 ? RF_PID : 0);
+}
+
 /* The state-independent links of sections 3-4 at tendon length l5: stroke, muscle length,
- * the muscle force's terms (pf__muscle_terms), r, V and the spring force. Returns 0 when
- * the muscle length is outside (0, h) (then only C_att and l are set). */
+ * the muscle force's terms (pf__muscle_terms), r, V, 1/V, the spring force and the tendon
+ * tension at zero gauge pressure A0 = F0 - Fs. Returns 0 when the muscle length is
+ * outside (0, h) (then only C_att and l are set). */
 typedef struct chain_pt {
-  double C_att, l, Fmu0, dFmu, r, V, Fs;
+  double C_att, l, Fmu0, dFmu, r, V, iV, Fs, A0;
 } chain_pt;
 
 static inline __attribute__((always_inline)) int chain_at(const pf_model *m, double l5, chain_pt *q) {
@@ -78,42 +93,47 @@ static inline __attribute__((always_inline)) int chain_at(const pf_model *m, dou
   q->l = pf__muscle_length(p, q->C_att);
   if (!pf__muscle_in_domain(p, q->l)) return 0;
   q->Fmu0 = pf__muscle_terms(&m->mk, q->l, &q->dFmu, &q->r, &q->V);
+  q->iV = 1.0 / q->V;
   q->Fs = pf__spring_force(p, q->C_att);
+  q->A0 = q->Fmu0 - q->Fs;
   return 1;
 }
 
-/* The state-dependent algebraic chain of sections 3-5: from a1, kF, kW1, the muscle terms
- * and the state to the valve command (vin: the replayed command, ignored in closed loop). */
+/* The state-dependent algebraic chain of sections 3-5: from a1, kF, kW1, the tension at
+ * zero gauge pressure A0 (chain_pt), dF_mu/dp and the state to the valve command (vin:
+ * the replayed command, ignored in closed loop); fl: rhs_flags. F_mu itself is not
+ * formed (pf__muscle_at(F0, dFmu, pg), where an output needs it). */
 typedef struct alg_pt {
-  double pg, Fmu, Fx0 /* F_mu - spring force */, Fx, F, dac, Fref, e, de, u, vin, vref;
+  double pg, Fx0 /* F_mu - spring force */, Fx, F, dac, Fref, e, de, u, vin, vref;
   int taut, contact, usat;
 } alg_pt;
 
-static inline __attribute__((always_inline)) void alg_at(const ctx *c, double a1, double kF, double kW1,
-                                                         double Fmu0, double dFmu, double Fs,
+static inline __attribute__((always_inline)) void alg_at(const ctx *c, const int fl, double a1, double kF,
+                                                         double kW1, double A0, double dFmu,
                                                          const double *y, double vin, alg_pt *A) {
   const pf_model *m = c->m;
   const pf_params *p = &m->p;
   A->pg = y[2] - p->environment.p_atm;
-  A->Fmu = pf__muscle_at(Fmu0, dFmu, A->pg);
-  A->Fx0 = A->Fmu - Fs;
-  A->Fx = pf__tendon_clip(p, A->Fx0);
-  A->taut = p->linkage.tendon != PF_TENDON_UNILATERAL || A->Fx > 0.0; /* 0: slack side */
+  A->Fx0 = A0 + dFmu * A->pg;
+  A->Fx = pf__tendon_clip_if(fl & RF_UNI, A->Fx0);
+  A->taut = !(fl & RF_UNI) || A->Fx > 0.0; /* 0: slack side */
   A->F = kF * A->Fx + m->mg * kW1;
   A->dac = a1 - c->ac;
   A->contact = A->dac > 0.0;
   A->Fref = p->object.K_obj * (A->contact ? A->dac : 0.0);
   A->e = A->Fref - A->F;
   A->de = (A->e - y[4]) * m->inv_Tf;
-  A->u = p->controller.Kp * A->e + p->controller.Ki * y[3] + p->controller.Kd * A->de;
-  A->vin = c->s->has_vref ? vin : A->u;
+  A->u = p->controller.Kp * A->e;
+  if (fl & RF_PID) A->u += p->controller.Ki * y[3] + p->controller.Kd * A->de;
+  A->vin = (fl & RF_VREF) ? vin : A->u;
   A->usat = sat_side(A->vin, p->valve.V_min, p->valve.V_max);
   A->vref = sat(A->vin, p->valve.V_min, p->valve.V_max);
 }
 
 /* The first four switching functions (NG) from the chain. */
-static inline __attribute__((always_inline)) void alg_switch(const pf_params *p, const alg_pt *A, double *g) {
-  g[0] = p->linkage.tendon == PF_TENDON_UNILATERAL ? A->Fx0 : 1.0;
+static inline __attribute__((always_inline)) void alg_switch(const pf_params *p, const int fl, const alg_pt *A,
+                                                             double *g) {
+  g[0] = (fl & RF_UNI) ? A->Fx0 : 1.0;
   g[1] = A->dac;
   g[2] = A->vin - p->valve.V_min;
   g[3] = A->vin - p->valve.V_max;
@@ -126,7 +146,8 @@ static inline void record_alg(const ctx *c, double t, double a1, double rate, co
   memcpy(L->y, y, sizeof L->y);
   L->kF = k->kF; L->kW1 = k->kW1; L->l5 = k->l5; L->dl5_da = k->dl5_da;
   L->C_att = q->C_att; L->l = q->l; L->r = q->r; L->V = q->V;
-  L->pg = A->pg; L->Fmu = A->Fmu; L->Fx = A->Fx; L->F = A->F; L->Fref = A->Fref;
+  L->pg = A->pg; L->Fmu = pf__muscle_at(q->Fmu0, q->dFmu, A->pg); L->Fx = A->Fx; L->F = A->F;
+  L->Fref = A->Fref;
   L->e = A->e; L->de = A->de; L->u = A->u; L->vref = A->vref;
   L->taut = A->taut; L->contact = A->contact; L->usat = A->usat;
   L->vlin = A->usat == 0 && !c->s->has_vref;
@@ -147,46 +168,57 @@ static inline pf_status pf__plant_sample(ctx *c, size_t k, const double *y, lin 
   chain_pt q;
   if (!chain_at(c->m, kp.l5, &q)) return domain_err(c, s->t[k], s->a1[k], q.l);
   alg_pt A;
-  alg_at(c, s->a1[k], kp.kF, kp.kW1, q.Fmu0, q.dFmu, q.Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
+  alg_at(c, rhs_flags(c->m, s), s->a1[k], kp.kF, kp.kW1, q.A0, q.dFmu, y, s->has_vref ? s->vref[k] : 0.0, &A);
   record_alg(c, s->t[k], s->a1[k], 0.0, &kp, &q, &A, y, L);
   return PF_OK;
+}
+
+/* One pair of columns (TS_*, even) of a segment's time cubic at dx. */
+static inline __attribute__((always_inline)) v2d tseg_pair(const pf_tseg *T, int j, double dx) {
+  return v2_ld(T->q[0] + j) + dx * (v2_ld(T->q[1] + j) + dx * (v2_ld(T->q[2] + j) + dx * v2_ld(T->q[3] + j)));
 }
 
 /* The right-hand side at (t, y): dy (may be NULL: outputs only), the NG switching functions
  * into g (may be NULL; with dy only) and, when L != NULL, the record of everything used
  * (pf__plant, for the sensitivities). pf__plant and pf__rhs (L = NULL: the compiler drops
- * the record) are this one function, so both give the same numbers. geo supplies the
- * a1-only part at a sample time (NULL: from the interpolant or the closed form). */
-static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, const double *y, double *dy,
-                                                            double *g, const pf_geo *geo, lin *L) {
+ * the record) are this one function, so both give the same numbers; fl = rhs_flags (a
+ * constant in the integrator's stages). geo supplies the a1-only part at a sample time
+ * (NULL: from the segment's time cubic, or the interpolant and kin_at). */
+static inline __attribute__((always_inline)) int plant_core(ctx *c, const int fl, double t, const double *y,
+                                                            double *dy, double *g, const pf_geo *geo,
+                                                            lin *L) {
   const pf_model *m = c->m;
   const pf_params *p = &m->p;
   pf_sim *s = c->s;
-  const int vc = p->muscle.volume_change && dy;
-  double rate = 0.0, a1;
+  double rate = 0.0, a1, A0, dFmu, iV;
   kin_pt k;
-  const pf_tseg *T = NULL;
+  chain_pt q;
+  int cubic = 0;
   if (s->tseg_use && !geo) { /* the segment's time cubic (tseg_use implies no volume change) */
-    const double tc = pf__input_clamp(s, t);
-    const size_t i = pf__find_seg(s, tc);
+    double tc;
+    const size_t i = pf__seg_at(s, t, &tc);
     if (s->tseg_ok[i]) {
-      T = &s->tseg[i];
+      const pf_tseg *T = &s->tseg[i];
       const double dx = tc - s->t[i];
-      const v2d lo = v2_ld(T->q[0]) + dx * (v2_ld(T->q[1]) + dx * (v2_ld(T->q[2]) + dx * v2_ld(T->q[3])));
-      const v2d hi = v2_ld(T->q[0] + 2) +
-                     dx * (v2_ld(T->q[1] + 2) + dx * (v2_ld(T->q[2] + 2) + dx * v2_ld(T->q[3] + 2)));
-      a1 = lo[0]; k.kF = lo[1]; k.kW1 = hi[0]; k.l5 = hi[1]; k.dl5_da = 0.0;
+      const v2d v0 = tseg_pair(T, TS_A1, dx), v1 = tseg_pair(T, TS_KW1, dx), v2 = tseg_pair(T, TS_DFMU, dx);
+      a1 = v0[0]; k.kF = v0[1]; k.kW1 = v1[0]; A0 = v1[1]; dFmu = v2[0]; iV = v2[1];
+      k.dl5_da = 0.0;
+      if (L) { /* the record's lengths (no domain check here: tseg_fill bounded l) */
+        k.l5 = tseg_pair(T, TS_L5, dx)[0];
+        if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
+      }
+      cubic = 1;
     }
   }
-  if (!T) {
-    a1 = pf__input_a1(s, p->input.interp, t, vc ? &rate : NULL);
-    const int st = kin_at(c, geo, t, a1, vc, &k);
+  if (!cubic) {
+    a1 = pf__input_a1(s, p->input.interp, t, dy && p->muscle.volume_change ? &rate : NULL);
+    const int st = kin_at(c, geo, t, a1, dy && p->muscle.volume_change, &k);
     if (st != PF_OK) return st;
+    if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
+    A0 = q.A0; dFmu = q.dFmu; iV = q.iV;
   }
-  chain_pt q;
-  if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
   alg_pt A;
-  alg_at(c, a1, k.kF, k.kW1, q.Fmu0, q.dFmu, q.Fs, y, s->has_vref ? pf__input_vref(s, t) : 0.0, &A);
+  alg_at(c, fl, a1, k.kF, k.kW1, A0, dFmu, y, (fl & RF_VREF) ? pf__input_vref(s, t) : 0.0, &A);
   if (L) record_alg(c, t, a1, rate, &k, &q, &A, y, L);
   if (!dy) return PF_OK;
   c->nrhs++;
@@ -196,24 +228,28 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, co
   double x; /* the ratio the flow used: downstream over upstream */
   const double G = pf__flow_x(&m->fk, P1, y[2], &x);
   if (g) {
-    alg_switch(p, &A, g);
+    alg_switch(p, fl, &A, g);
     g[4] = y[0];
     g[5] = y[0] - m->p1_max;
     g[6] = x - m->fk.x_lam;
   }
+  const int vc = !cubic && p->muscle.volume_change;
   double dV_dt = 0.0;
   if (vc) dV_dt = pf__muscle_dV_dl(&m->mk, q.l) * k.dl5_da * rate; /* dV/dl dl/da1 da1/dt */
-  dy[2] = pf__pressure_rate(m->RT, vc, G, q.V, y[2], dV_dt);
-  const double Ki = p->controller.Ki;
-  const int frozen = (A.u > p->valve.V_max && Ki * A.e > 0) || (A.u < p->valve.V_min && Ki * A.e < 0);
-  const int active = !(frozen || s->has_vref);
+  dy[2] = pf__pressure_rate_iv(m->RT, vc, G, iV, y[2], dV_dt);
+  int active = 0; /* z_I integrates: closed loop, not frozen at a valve limit */
+  if (!(fl & RF_VREF)) {
+    const double Ki = p->controller.Ki;
+    active = !(fl & RF_PID) ||
+             !((A.u > p->valve.V_max && Ki * A.e > 0) || (A.u < p->valve.V_min && Ki * A.e < 0));
+  }
   dy[3] = active ? A.e : 0.0;
   dy[4] = A.de;
   if (L) {
     L->p1clamp = sat_side(y[0], 0.0, m->p1_max);
     L->P1 = P1;
     L->G = G;
-    L->volterm = vc ? y[2] * dV_dt / q.V : 0.0; /* for the tangent */
+    L->volterm = vc ? y[2] * dV_dt * iV : 0.0; /* for the tangent */
     L->active = active;
   }
   return PF_OK;
@@ -223,13 +259,15 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, double t, co
  * be NULL. PF_OK or a status recorded in c. */
 static inline pf_status pf__plant(ctx *c, double t, const double *y, double *dy, double *g,
                                   const pf_geo *geo, lin *L) {
-  return plant_core(c, t, y, dy, g, geo, L);
+  return plant_core(c, rhs_flags(c->m, c->s), t, y, dy, g, geo, L);
 }
 
 /* The state derivative alone (the same numbers as pf__plant) and, when g != NULL, the NG
- * switching functions: the integrator's hot path without sensitivities. */
-static inline __attribute__((always_inline)) pf_status pf__rhs(ctx *c, double t, const double *y, double *dy, double *g) {
-  return plant_core(c, t, y, dy, g, NULL, NULL);
+ * switching functions: the integrator's hot path without sensitivities, specialised on
+ * fl = rhs_flags (a constant there). */
+static inline __attribute__((always_inline)) pf_status pf__rhs(ctx *c, const int fl, double t, const double *y,
+                                                               double *dy, double *g) {
+  return plant_core(c, fl, t, y, dy, g, NULL, NULL);
 }
 
 #endif

@@ -57,20 +57,26 @@ typedef struct pf_samp {
   double l;         /* muscle length, m (the outputs check its domain) */
 } pf_samp;
 
-/* Per-segment time cubic (the hot path of the right-hand side): a1 and the cached
- * kinematics kF, kW1, l5 on input segment [t_i, t_i+1] as cubics in dx = t - t_i,
- * v = q[0] + dx (q[1] + dx (q[2] + dx q[3])) with q[j][0..3] for (a1, kF, kW1, l5).
- * The a1 column is the input interpolant's own polynomial (the same numbers as
- * pf__input_a1); kF, kW1, l5 are the cubic Hermite in t of the composite f(a1(t)),
- * from the cached values and a1-derivatives at the two samples and the interpolant's
- * slopes there. Its flag (pf_sim.tseg_ok, kept apart for a power-of-two stride) is 1
- * when that cubic agrees with the a1-Hermite of pf_geo (the interpolant it replaces) to
- * PF_TSEG_REL of each quantity's largest magnitude over the input at the segment's
- * midpoint; else (a wide segment, a sharp bend of a1(t), no derivatives) the
- * right-hand side takes the a1 path. Functions of the input, the linkage (through
- * pf_geo) and input.interp: keyed on pf_params.input with a valid geometry. */
+/* Per-segment time cubic (the hot path of the right-hand side): on input segment
+ * [t_i, t_i+1] what the right-hand side needs of a1 alone, as cubics in dx = t - t_i,
+ * v = q[0] + dx (q[1] + dx (q[2] + dx q[3])) with q[j][TS_*]: a1, kF, kW1, the tendon
+ * tension at zero gauge pressure A0 = F_0 - spring force (F_x = A0 + dF_mu/dp p_g before
+ * the clip), dF_mu/dp, 1/V, and l5 (for the sensitivities' record only). The a1 column is
+ * the input interpolant's own polynomial (the same numbers as pf__input_a1); the others
+ * are the cubic Hermite in t of the composite f(a1(t)), from the values at the two
+ * samples (the a1 path's own numbers there: chain_at of the cached l5), their analytic
+ * a1-derivatives and the interpolant's slopes. Its flag (pf_sim.tseg_ok, kept apart for a
+ * power-of-two stride) is 1 when each column agrees with the a1 path it replaces (the
+ * a1-Hermite of pf_geo, then chain_at) to PF_TSEG_REL of that quantity's largest
+ * magnitude over the input at the segment's midpoint, and a bound of the muscle length
+ * over the segment stays inside (0, h), so that the right-hand side can skip the domain
+ * check; else (a wide segment, a sharp bend of a1(t), no derivatives, a muscle length
+ * near 0 or h) the right-hand side takes the a1 path. Functions of the input, the
+ * linkage (through pf_geo), input.interp and the muscle and spring parameters: keyed on
+ * pf_params.input, .muscle and .spring, compared whole, with a valid geometry. */
+enum { TS_A1, TS_KF, TS_KW1, TS_A0, TS_DFMU, TS_IV, TS_L5, TS_SPARE, TS_NQ };
 typedef struct pf_tseg {
-  double q[4][4];
+  double q[4][TS_NQ];
 } pf_tseg;
 #define PF_TSEG_REL 1e-12
 
@@ -158,7 +164,11 @@ struct pf_sim {
   pf_tseg *tseg;                    /* per-segment time cubics (n - 1 entries) */
   unsigned char *tseg_ok;           /* and whether each is used */
   int tseg_valid;                   /* 0 after any change of the geometry cache */
-  struct pf_input_params tseg_key;  /* its key */
+  struct pf_input_params tseg_key;  /* its key, with: */
+  struct pf_muscle_params tseg_km;
+  struct pf_spring_params tseg_ks;
+  int rhs_fl;                       /* this run's specialisation of the right-hand side
+                                       (plant_rhs.h rhs_flags, set with the cubics) */
   int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
   pf_samp *samp;                    /* per-sample output cache */
   int samp_valid;                   /* 0 after any change of the geometry cache */
@@ -298,12 +308,26 @@ static inline size_t pf__find_seg(pf_sim *s, double t) {
   return i;
 }
 
+/* The segment of t clamped to the sampled interval (pf__input_clamp, pf__find_seg) into
+ * *tc: the common case, t inside the cached segment, needs no clamp. */
+static inline size_t pf__seg_at(pf_sim *s, double t, double *tc);
+
 /* t clamped to the sampled interval (never extrapolate; written so that each clamp is one
  * max or min instruction, a NaN t stays NaN). */
 static inline double pf__input_clamp(const pf_sim *s, double t) {
   const double t0 = s->t0, tn = s->tn;
   t = t < t0 ? t0 : t;
   return t > tn ? tn : t;
+}
+
+static inline size_t pf__seg_at(pf_sim *s, double t, double *tc) {
+  const size_t i = s->seg;
+  if (t >= s->t[i] && t <= s->t[i + 1]) { /* then the clamp and the search leave t and i */
+    *tc = t;
+    return i;
+  }
+  *tc = pf__input_clamp(s, t);
+  return pf__find_seg(s, *tc);
 }
 
 /* a1 and da1/dt at dx = t - t_i on segment i. */

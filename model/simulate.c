@@ -428,10 +428,10 @@ static int sens_rhs(ctx *c, lin *L, const double *S, double *dS) {
 }
 
 /* Right-hand side of the state and, with sensitivities on, of every S_j. */
-static inline __attribute__((always_inline)) int eval(ctx *c, double t, const double *y,
+static inline __attribute__((always_inline)) int eval(ctx *c, const int fl, double t, const double *y,
                                                       double *dy, const double *S, double *dS,
                                                       double *g) {
-  if (!c->s->np) return pf__rhs(c, t, y, dy, g);
+  if (!c->s->np) return pf__rhs(c, fl, t, y, dy, g);
   lin L;
   const int st = pf__plant(c, t, y, dy, g, NULL, &L);
   if (st != PF_OK) return st;
@@ -441,7 +441,7 @@ static inline __attribute__((always_inline)) int eval(ctx *c, double t, const do
 /* eval, or the sliding mode's right-hand side while the command slides along a limit. */
 static int eval_mode(ctx *c, double t, const double *y, double *dy, const double *S, double *dS,
                      double *g) {
-  return c->slide ? (int)pf__slide_eval(c, t, y, dy, S, dS, g) : eval(c, t, y, dy, S, dS, g);
+  return c->slide ? (int)pf__slide_eval(c, t, y, dy, S, dS, g) : eval(c, c->s->rhs_fl, t, y, dy, S, dS, g);
 }
 
 /* Output sensitivities at sample k from the point L (outputs evaluated there). */
@@ -718,14 +718,59 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
-/* The time cubic of segment i (pf_tseg) from the geometry cache; returns ok: 0 where it does
- * not reproduce the a1-Hermite within tol[] (kF, kW1, l5) at the segment's midpoint. */
-static int tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3], pf_tseg *T) {
+/* The values of the time cubics' columns (TS_*) at sample i from the geometry cache, the
+ * a1 path's own numbers there (kin_at's cached values, chain_at), and their analytic
+ * a1-derivatives into d (when the cache has them). 0 when the muscle length is outside
+ * (0, h) there; *l receives it. */
+static int tseg_node(const pf_model *m, const pf_sim *s, size_t i, double v[TS_NQ], double d[TS_NQ], double *l) {
+  const pf_geo *g = &s->geo[i];
+  chain_pt q;
+  const int ok = chain_at(m, g->l5, &q);
+  *l = q.l;
+  if (!ok) return 0;
+  v[TS_A1] = s->a1[i]; v[TS_KF] = g->kF; v[TS_KW1] = g->kW1; v[TS_A0] = q.A0;
+  v[TS_DFMU] = q.dFmu; v[TS_IV] = q.iV; v[TS_L5] = g->l5; v[TS_SPARE] = 0.0;
+  for (int j = 0; j < TS_NQ; j++) d[j] = 0.0;
+  if (g->dstate != 1) return 1;
+  /* dl/dl5 = 1 (l = l0 - l5max - C_att1 + l5), dFs/dl5 = -k_m, d(1/V)/dl = -V'/V^2 */
+  double dd;
+  const double dF0 = pf__muscle_terms_dl(&m->mk, q.l, &dd);
+  d[TS_A1] = 1.0; d[TS_KF] = g->dkF; d[TS_KW1] = g->dkW1;
+  d[TS_A0] = (dF0 + m->p.spring.k_m) * g->dl5;
+  d[TS_DFMU] = dd * g->dl5;
+  d[TS_IV] = -pf__muscle_dV_dl(&m->mk, q.l) * q.iV * q.iV * g->dl5;
+  d[TS_L5] = g->dl5; d[TS_SPARE] = 0.0;
+  return 1;
+}
+
+/* The muscle length's range over segment i on the a1 path lies inside (0, h) with a
+ * margin: |th| <= T over the segment (the interpolant's coefficients bound a1 - a1_i), so
+ * |l5 - l5_i| <= sum_j |pc_j| T^(j+1) (the a1-Hermite of l5, l = l5 + const). */
+static int tseg_l_inside(const pf_model *m, const pf_sim *s, int interp, size_t i, double l) {
+  const pf_geo *g = &s->geo[i];
+  const double h = s->t[i + 1] - s->t[i], mu = m->p.muscle.h, margin = 1e-6 * mu;
+  double B = 0.0;
+  if (g->herm == 1) {
+    const double da = interp == PF_INTERP_LINEAR
+                          ? fabs(s->a1[i + 1] - s->a1[i])
+                          : h * (fabs(s->cc[i]) + h * (fabs(s->cb[i]) + h * fabs(s->ca[i])));
+    const double T = da * fabs(g->inv_da);
+    B = T * (fabs(g->pc[2][0]) + T * (fabs(g->pc[2][1]) + T * fabs(g->pc[2][2])));
+  }
+  return l - B > margin && l + B < mu - margin;
+}
+
+/* The time cubic of segment i (pf_tseg) from the node values (tseg_node) of its two
+ * samples; returns ok: 0 where it does not reproduce the a1 path within tol[] at the
+ * segment's midpoint, or the muscle length may leave (0, h) on it (tseg_l_inside). */
+static int tseg_fill(const pf_model *m, const pf_sim *s, int interp, size_t i, const double tol[TS_NQ],
+                     pf_tseg *T) {
   const pf_geo *g = &s->geo[i];
   if (g->herm != 1 && g->herm != 2) return 0;
+  double v0[TS_NQ], v1[TS_NQ], d0[TS_NQ], d1[TS_NQ], l0, l1;
+  if (!tseg_node(m, s, i, v0, d0, &l0) || !tseg_node(m, s, i + 1, v1, d1, &l1)) return 0;
+  if (!tseg_l_inside(m, s, interp, i, l0)) return 0;
   const double h = s->t[i + 1] - s->t[i];
-  const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
-  const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
   double r0 = 0.0, r1 = 0.0; /* the interpolant's slopes at the two ends of the segment */
   if (g->herm == 1) {
     /* both interpolants match the values and the time derivatives at the two ends, so
@@ -734,47 +779,62 @@ static int tseg_fill(const pf_sim *s, int interp, size_t i, const double tol[3],
     pf__input_a1_seg(s, interp, i, 0.0, &r0);
     pf__input_a1_seg(s, interp, i, h, &r1);
     const double th = (pf__input_a1_seg(s, interp, i, 0.5 * h, NULL) - s->a1[i]) * g->inv_da;
-    for (int q = 0; q < 3; q++) {
-      const double va = v0[q] + th * (g->pc[q][0] + th * (g->pc[q][1] + th * g->pc[q][2]));
-      const double vt = 0.5 * (v0[q] + v1[q]) + 0.125 * h * (d0[q] * r0 - d1[q] * r1);
-      if (!(fabs(va - vt) <= tol[q])) return 0;
+    double va[TS_NQ];
+    va[TS_KF] = g->kF + th * (g->pc[0][0] + th * (g->pc[0][1] + th * g->pc[0][2]));
+    va[TS_KW1] = g->kW1 + th * (g->pc[1][0] + th * (g->pc[1][1] + th * g->pc[1][2]));
+    va[TS_L5] = g->l5 + th * (g->pc[2][0] + th * (g->pc[2][1] + th * g->pc[2][2]));
+    chain_pt q;
+    if (!chain_at(m, va[TS_L5], &q)) return 0;
+    va[TS_A0] = q.A0; va[TS_DFMU] = q.dFmu; va[TS_IV] = q.iV;
+    for (int j = TS_KF; j <= TS_L5; j++) {
+      const double vt = 0.5 * (v0[j] + v1[j]) + 0.125 * h * (d0[j] * r0 - d1[j] * r1);
+      if (!(fabs(va[j] - vt) <= tol[j])) return 0;
     }
   }
   /* herm = 2: a1 does not move (r0 = r1 = 0, v1 = v0), the sample's values */
-  T->q[0][0] = s->a1[i];
+  memset(T, 0, sizeof *T);
+  T->q[0][TS_A1] = s->a1[i];
   if (interp == PF_INTERP_LINEAR) {
-    T->q[1][0] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
-    T->q[2][0] = T->q[3][0] = 0.0;
+    T->q[1][TS_A1] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
   } else {
-    T->q[1][0] = s->cc[i]; T->q[2][0] = s->cb[i]; T->q[3][0] = s->ca[i];
+    T->q[1][TS_A1] = s->cc[i]; T->q[2][TS_A1] = s->cb[i]; T->q[3][TS_A1] = s->ca[i];
   }
   const double ih = 1.0 / h;
-  for (int q = 0; q < 3; q++) {
-    const double m0 = d0[q] * r0, m1 = d1[q] * r1, sl = g->herm == 2 ? 0.0 : (v1[q] - v0[q]) * ih;
-    T->q[0][q + 1] = v0[q];
-    T->q[1][q + 1] = m0;
-    T->q[2][q + 1] = (3 * sl - 2 * m0 - m1) * ih;
-    T->q[3][q + 1] = (m0 + m1 - 2 * sl) * ih * ih;
+  for (int j = TS_KF; j <= TS_L5; j++) {
+    const double m0 = d0[j] * r0, m1 = d1[j] * r1, sl = g->herm == 2 ? 0.0 : (v1[j] - v0[j]) * ih;
+    T->q[0][j] = v0[j];
+    T->q[1][j] = m0;
+    T->q[2][j] = (3 * sl - 2 * m0 - m1) * ih;
+    T->q[3][j] = (m0 + m1 - 2 * sl) * ih * ih;
   }
   return 1;
 }
 
-/* The time cubics (pf_tseg) for this run, unless they are valid for this input rule, and
- * whether the right-hand side uses them: not with the closed-form kinematics (a test
- * hook) and not with the volume change, whose rate term takes dl5/da1 and da1/dt from
- * the a1 path. */
+/* The time cubics (pf_tseg) for this run, unless they are valid for this input rule and
+ * these muscle and spring parameters, whether the right-hand side uses them (not with
+ * the closed-form kinematics, a test hook, and not with the volume change, whose rate
+ * term takes dl5/da1 and da1/dt from the a1 path), and the run's rhs_flags. */
 static void fill_tseg(const pf_model *m, pf_sim *s) {
   const pf_params *p = &m->p;
+  s->rhs_fl = rhs_flags(m, s);
   s->tseg_use = !s->exact_kin && !p->muscle.volume_change;
-  if (!s->tseg_use || (s->tseg_valid && memcmp(&s->tseg_key, &p->input, sizeof s->tseg_key) == 0)) return;
-  double mx[3] = {0.0, 0.0, 0.0};
+  if (!s->tseg_use || (s->tseg_valid && memcmp(&s->tseg_key, &p->input, sizeof s->tseg_key) == 0 &&
+                       memcmp(&s->tseg_km, &p->muscle, sizeof s->tseg_km) == 0 &&
+                       memcmp(&s->tseg_ks, &p->spring, sizeof s->tseg_ks) == 0))
+    return;
+  double mx[TS_NQ] = {0};
   for (size_t i = 0; i < s->n; i++) {
-    const double v[3] = {fabs(s->geo[i].kF), fabs(s->geo[i].kW1), fabs(s->geo[i].l5)};
-    for (int q = 0; q < 3; q++) mx[q] = v[q] > mx[q] ? v[q] : mx[q]; /* inline: fmax is a call */
+    double v[TS_NQ], d[TS_NQ], l;
+    if (!tseg_node(m, s, i, v, d, &l)) continue; /* its segments take the a1 path */
+    for (int q = 0; q < TS_NQ; q++) mx[q] = fabs(v[q]) > mx[q] ? fabs(v[q]) : mx[q]; /* inline: fmax is a call */
   }
-  const double tol[3] = {PF_TSEG_REL * mx[0], PF_TSEG_REL * mx[1], PF_TSEG_REL * mx[2]};
-  for (size_t i = 0; i + 1 < s->n; i++) s->tseg_ok[i] = (unsigned char)tseg_fill(s, p->input.interp, i, tol, &s->tseg[i]);
+  double tol[TS_NQ];
+  for (int q = 0; q < TS_NQ; q++) tol[q] = PF_TSEG_REL * mx[q];
+  for (size_t i = 0; i + 1 < s->n; i++)
+    s->tseg_ok[i] = (unsigned char)tseg_fill(m, s, p->input.interp, i, tol, &s->tseg[i]);
   memcpy(&s->tseg_key, &p->input, sizeof s->tseg_key);
+  memcpy(&s->tseg_km, &p->muscle, sizeof s->tseg_km);
+  memcpy(&s->tseg_ks, &p->spring, sizeof s->tseg_ks);
   s->tseg_valid = 1;
 }
 
@@ -812,11 +872,11 @@ static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, con
   const pf_samp *o = &s->samp[k];
   if (k == s->samp_bad) return domain_err(c, s->t[k], s->a1[k], o->l); /* the samples come in order */
   alg_pt A;
-  alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
+  alg_at(c, s->rhs_fl, s->a1[k], o->kF, o->kW1, o->Fmu0 - o->Fs, o->dFmu, y, s->has_vref ? s->vref[k] : 0.0, &A);
   pf__trace_w *tr = &s->tr;
   tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
   tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = A.pg;
-  tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;
+  tr->Fmu_N[k] = pf__muscle_at(o->Fmu0, o->dFmu, A.pg); tr->Fx_N[k] = A.Fx;
   return PF_OK;
 }
 
@@ -888,7 +948,7 @@ static int sim_init(ctx *c, rk_run *R, pf_error *err) {
     }
   }
   s->seg = 0;
-  if (eval(c, s->t[0], R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
+  if (eval(c, s->rhs_fl, s->t[0], R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
   return store(c, 0, R->y, R->S, err);
 }
 
@@ -910,8 +970,9 @@ static void sens_stage(const rk_tab *tb, rk_run *R, int j) {
     }
 }
 
-/* Bogacki-Shampine 3(2) stages written out (the hot path: no coefficient loops). */
-static int bs32_stages(ctx *c, rk_run *R) {
+/* Bogacki-Shampine 3(2) stages written out (the hot path: no coefficient loops), with the
+ * right-hand side specialised on fl (rhs_flags, a constant at each instance). */
+static inline __attribute__((always_inline)) int bs32_stages(ctx *c, rk_run *R, const int fl) {
   const double h = R->h, t = R->t;
   const double *y = R->y, *K0 = R->K[0], *K1 = R->K[1], *K2 = R->K[2];
   double *yt = R->ytmp;
@@ -919,15 +980,15 @@ static int bs32_stages(ctx *c, rk_run *R) {
   int st;
   for (int i = 0; i < NY; i++) yt[i] = y[i] + h * (0.5 * K0[i]);
   if (nS) sens_stage(&BS32, R, 1);
-  if ((st = eval(c, t + 0.5 * h, yt, R->K[1], R->Stmp, R->KS + nS, NULL)) != PF_OK) return st;
+  if ((st = eval(c, fl, t + 0.5 * h, yt, R->K[1], R->Stmp, R->KS + nS, NULL)) != PF_OK) return st;
   for (int i = 0; i < NY; i++) yt[i] = y[i] + h * (0.75 * K1[i]);
   if (nS) sens_stage(&BS32, R, 2);
-  if ((st = eval(c, t + 0.75 * h, yt, R->K[2], R->Stmp, R->KS + 2 * nS, NULL)) != PF_OK) return st;
+  if ((st = eval(c, fl, t + 0.75 * h, yt, R->K[2], R->Stmp, R->KS + 2 * nS, NULL)) != PF_OK) return st;
   for (int i = 0; i < NY; i++)
     R->y1[i] = y[i] + h * ((2.0 / 9) * K0[i] + (1.0 / 3) * K1[i] + (4.0 / 9) * K2[i]);
   if (nS) sens_stage(&BS32, R, 3);
   /* FSAL: the last stage is evaluated at y1 */
-  if ((st = eval(c, t + h, R->y1, R->K[3], R->Stmp, R->KS + 3 * nS, R->g1)) != PF_OK) return st;
+  if ((st = eval(c, fl, t + h, R->y1, R->K[3], R->Stmp, R->KS + 3 * nS, R->g1)) != PF_OK) return st;
   if (nS) memcpy(R->S1, R->Stmp, sizeof(double) * (size_t)nS);
   return PF_OK;
 }
@@ -955,9 +1016,29 @@ static int rk_stages_any(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
-/* rk_stages_any outside the sliding mode, with the 3(2) pair written out. */
+/* One instance of the 3(2) stages per value of rhs_flags (6 of them). */
+#define PF_BS32_INSTANCE(fl) \
+  static __attribute__((noinline)) int bs32_stages_##fl(ctx *c, rk_run *R) { return bs32_stages(c, R, fl); }
+PF_BS32_INSTANCE(0)
+PF_BS32_INSTANCE(1)
+PF_BS32_INSTANCE(2)
+PF_BS32_INSTANCE(3)
+PF_BS32_INSTANCE(4)
+PF_BS32_INSTANCE(5)
+_Static_assert(RF_UNI == 1 && RF_VREF == 2 && RF_PID == 4, "the instances above are rhs_flags' values");
+
+/* rk_stages_any outside the sliding mode, with the 3(2) pair written out and specialised
+ * on the run's rhs_flags (RF_VREF excludes RF_PID: values 6 and 7 do not occur). */
 static int rk_stages(ctx *c, rk_run *R) {
-  return R->tb == &BS32 ? bs32_stages(c, R) : rk_stages_any(c, R);
+  if (R->tb != &BS32) return rk_stages_any(c, R);
+  switch (c->s->rhs_fl) {
+  case 0: return bs32_stages_0(c, R);
+  case 1: return bs32_stages_1(c, R);
+  case 2: return bs32_stages_2(c, R);
+  case 3: return bs32_stages_3(c, R);
+  case 4: return bs32_stages_4(c, R);
+  default: return bs32_stages_5(c, R);
+  }
 }
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its

@@ -69,7 +69,9 @@ static double kin_rates(ctx *c, const lin *L, geo_dir *g) {
   if (s->tseg_use && s->tseg_ok[s->seg]) {
     const double dx = pf__input_clamp(s, L->t) - s->t[s->seg];
     double *v[3] = {&g->kF, &g->kW1, &g->l5};
-    for (int q = 1; q <= 3; q++) *v[q - 1] = T->q[1][q] + dx * (2 * T->q[2][q] + dx * 3 * T->q[3][q]);
+    const int col[3] = {TS_KF, TS_KW1, TS_L5};
+    for (int q = 0; q < 3; q++)
+      *v[q] = T->q[1][col[q]] + dx * (2 * T->q[2][col[q]] + dx * 3 * T->q[3][col[q]]);
     g->dl5_da = 0.0;
     return rate;
   }
