@@ -117,7 +117,9 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
     double q = st ? 0.0 : (c - pr->c0) / pred, cr;
     /* Gauss-Newton steps of the others towards the profile while they still gain */
     for (int it = 0; !st && q > P->o->nonlin_refine && it < NONLIN_GN_STEPS; it++) {
-      if (refine(pr, j, xp, &cr) != 0 || !((cr - pr->c0) / pred < q)) break;
+      const int rs = refine(pr, j, xp, &cr); /* its simulations' NOMEM reaches no callback flag */
+      if (rs == PF_ERR_NOMEM) return PF_ERR_NOMEM;
+      if (rs != 0 || !((cr - pr->c0) / pred < q)) break;
       q = (cr - pr->c0) / pred;
     }
     if (pr->L->nomem) return PF_ERR_NOMEM;

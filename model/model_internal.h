@@ -152,12 +152,10 @@ static inline double pf__tendon_tension(const pf_params *p, double Fmu, double C
 
 /* phi(x) of docs/model.md section 7: choked, subsonic, laminar near x = 1. */
 static inline double pf__flow_phi_k(const pf__flow_k *k, double x) {
+  if (x > k->x_lam) return k->lam_slope * (1.0 - x); /* first: the common branch (b < x_lam) */
   if (x <= k->b) return 1.0;
-  if (x <= k->x_lam) {
-    const double z = (x - k->b) * k->inv_1mb;
-    return sqrt(1.0 - z * z);
-  }
-  return k->lam_slope * (1.0 - x);
+  const double z = (x - k->b) * k->inv_1mb; /* NaN x ends here, NaN as before */
+  return sqrt(1.0 - z * z);
 }
 
 /* ISO 6358 mass flow into the muscle, kg/s, both directions (docs/model.md section 7);

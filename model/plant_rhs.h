@@ -63,6 +63,12 @@ static inline __attribute__((always_inline)) int kin_at(ctx *c, const pf_geo *ge
 }
 
 static inline double sat(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+/* sat for lo < hi (the valve's setpoint range), written as a max and a min: the same value
+ * (a NaN v stays NaN) without a branch. */
+static inline double sat_ordered(double v, double lo, double hi) {
+  v = lo > v ? lo : v;
+  return v > hi ? hi : v;
+}
 static inline int sat_side(double v, double lo, double hi) { return v < lo ? -1 : (v > hi ? 1 : 0); }
 
 /* What the right-hand side is specialised on: per-run constants, so that the hot loop
@@ -127,7 +133,7 @@ static inline __attribute__((always_inline)) void alg_at(const ctx *c, const int
   if (fl & RF_PID) A->u += p->controller.Ki * y[3] + p->controller.Kd * A->de;
   A->vin = (fl & RF_VREF) ? vin : A->u;
   A->usat = sat_side(A->vin, p->valve.V_min, p->valve.V_max);
-  A->vref = sat(A->vin, p->valve.V_min, p->valve.V_max);
+  A->vref = sat_ordered(A->vin, p->valve.V_min, p->valve.V_max); /* V_min < V_max (params.c) */
 }
 
 /* The first four switching functions (NG) from the chain. */
@@ -175,7 +181,8 @@ static inline pf_status pf__plant_sample(ctx *c, size_t k, const double *y, lin 
 
 /* One pair of columns (TS_*, even) of a segment's time cubic at dx. */
 static inline __attribute__((always_inline)) v2d tseg_pair(const pf_tseg *T, int j, double dx) {
-  return v2_ld(T->q[0] + j) + dx * (v2_ld(T->q[1] + j) + dx * (v2_ld(T->q[2] + j) + dx * v2_ld(T->q[3] + j)));
+  const int c = j >> 1;
+  return T->q[0][c] + dx * (T->q[1][c] + dx * (T->q[2][c] + dx * T->q[3][c]));
 }
 
 /* The right-hand side at (t, y): dy (may be NULL: outputs only), the NG switching functions

@@ -74,12 +74,6 @@ typedef struct pf_samp {
  * near 0 or h) the right-hand side takes the a1 path. Functions of the input, the
  * linkage (through pf_geo), input.interp and the muscle and spring parameters: keyed on
  * pf_params.input, .muscle and .spring, compared whole, with a valid geometry. */
-enum { TS_A1, TS_KF, TS_KW1, TS_A0, TS_DFMU, TS_IV, TS_L5, TS_SPARE, TS_NQ };
-typedef struct pf_tseg {
-  double q[4][TS_NQ];
-} pf_tseg;
-#define PF_TSEG_REL 1e-12
-
 /* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
  * each lane does the scalar operations in the same order, so the results are the same. */
 typedef double v2d __attribute__((vector_size(16)));
@@ -89,6 +83,18 @@ static inline v2d v2_ld(const double *p) {
   memcpy(&v, p, sizeof v);
   return v;
 }
+
+/* The columns are stored as aligned pairs of lanes (q[j][c / 2][c % 2]: the right-hand side
+ * loads each pair with one aligned load that the arithmetic can take as its operand). */
+enum { TS_A1, TS_KF, TS_KW1, TS_A0, TS_DFMU, TS_IV, TS_L5, TS_SPARE, TS_NQ };
+typedef struct pf_tseg {
+  v2d q[4][TS_NQ / 2];
+} pf_tseg;
+/* Coefficient j (of dx^j) of column c. */
+static inline double pf__tseg_c(const pf_tseg *T, int j, int c) { return T->q[j][c >> 1][c & 1]; }
+static inline void pf__tseg_set(pf_tseg *T, int j, int c, double v) { T->q[j][c >> 1][c & 1] = v; }
+#define PF_TSEG_REL 1e-12
+
 
 /* Largest a1 change across one input segment for which the RHS kinematics are taken
  * from the cubic Hermite interpolant of the cached sample values instead of the closed
@@ -321,9 +327,18 @@ static inline double pf__input_clamp(const pf_sim *s, double t) {
 }
 
 static inline size_t pf__seg_at(pf_sim *s, double t, double *tc) {
-  const size_t i = s->seg;
-  if (t >= s->t[i] && t <= s->t[i + 1]) { /* then the clamp and the search leave t and i */
-    *tc = t;
+  const double *T = s->t;
+  size_t i = s->seg;
+  if (t >= T[i]) { /* >= t0: only the upper clamp can act, and the search goes forward */
+    if (t <= T[i + 1]) {
+      *tc = t;
+      return i;
+    }
+    const size_t last = s->n - 2;
+    const double u = t > s->tn ? s->tn : t;
+    *tc = u;
+    while (i < last && u > T[i + 1]) i++;
+    s->seg = i;
     return i;
   }
   *tc = pf__input_clamp(s, t);

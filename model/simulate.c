@@ -793,19 +793,21 @@ static int tseg_fill(const pf_model *m, const pf_sim *s, int interp, size_t i, c
   }
   /* herm = 2: a1 does not move (r0 = r1 = 0, v1 = v0), the sample's values */
   memset(T, 0, sizeof *T);
-  T->q[0][TS_A1] = s->a1[i];
+  pf__tseg_set(T, 0, TS_A1, s->a1[i]);
   if (interp == PF_INTERP_LINEAR) {
-    T->q[1][TS_A1] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
+    pf__tseg_set(T, 1, TS_A1, (s->a1[i + 1] - s->a1[i]) / h); /* pf__input_a1_seg's slope */
   } else {
-    T->q[1][TS_A1] = s->cc[i]; T->q[2][TS_A1] = s->cb[i]; T->q[3][TS_A1] = s->ca[i];
+    pf__tseg_set(T, 1, TS_A1, s->cc[i]);
+    pf__tseg_set(T, 2, TS_A1, s->cb[i]);
+    pf__tseg_set(T, 3, TS_A1, s->ca[i]);
   }
   const double ih = 1.0 / h;
   for (int j = TS_KF; j <= TS_L5; j++) {
     const double m0 = d0[j] * r0, m1 = d1[j] * r1, sl = g->herm == 2 ? 0.0 : (v1[j] - v0[j]) * ih;
-    T->q[0][j] = v0[j];
-    T->q[1][j] = m0;
-    T->q[2][j] = (3 * sl - 2 * m0 - m1) * ih;
-    T->q[3][j] = (m0 + m1 - 2 * sl) * ih * ih;
+    pf__tseg_set(T, 0, j, v0[j]);
+    pf__tseg_set(T, 1, j, m0);
+    pf__tseg_set(T, 2, j, (3 * sl - 2 * m0 - m1) * ih);
+    pf__tseg_set(T, 3, j, (m0 + m1 - 2 * sl) * ih * ih);
   }
   return 1;
 }

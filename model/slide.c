@@ -71,7 +71,7 @@ static double kin_rates(ctx *c, const lin *L, geo_dir *g) {
     double *v[3] = {&g->kF, &g->kW1, &g->l5};
     const int col[3] = {TS_KF, TS_KW1, TS_L5};
     for (int q = 0; q < 3; q++)
-      *v[q] = T->q[1][col[q]] + dx * (2 * T->q[2][col[q]] + dx * 3 * T->q[3][col[q]]);
+      *v[q] = pf__tseg_c(T, 1, col[q]) + dx * (2 * pf__tseg_c(T, 2, col[q]) + dx * 3 * pf__tseg_c(T, 3, col[q]));
     g->dl5_da = 0.0;
     return rate;
   }

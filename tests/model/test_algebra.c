@@ -349,7 +349,8 @@ static void test_flow(void) {
   CHECK_NEAR(pf_flow_rate(&p, 5e5, 1e5), p.environment.rho0 * p.flow.C * 5e5, 1e-20);
   /* section 8: R T G / V, and the volume term with the option on */
   const double G = 1e-5, V = 2e-5, Pmu = 2e5, dV = 1e-6;
-  CHECK(pf_pressure_rate(&p, G, V, Pmu, dV) == p.environment.R * p.environment.T * G / V);
+  CHECK_NEAR(pf_pressure_rate(&p, G, V, Pmu, dV), p.environment.R * p.environment.T * G / V,
+             4e-16 * p.environment.R * p.environment.T * G / V); /* R T G (1/V): rounding */
   p.muscle.volume_change = 1;
   CHECK_NEAR(pf_pressure_rate(&p, G, V, Pmu, dV),
              p.environment.R * p.environment.T * G / V - Pmu * dV / V, 1e-6);
