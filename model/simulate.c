@@ -724,13 +724,13 @@ static int fail_msg(const ctx *c, pf_error *err) {
  * (0, h) there; *l receives it. */
 static int tseg_node(const pf_model *m, const pf_sim *s, size_t i, double v[TS_NQ], double d[TS_NQ], double *l) {
   const pf_geo *g = &s->geo[i];
+  for (int j = 0; j < TS_NQ; j++) v[j] = d[j] = 0.0;
   chain_pt q;
   const int ok = chain_at(m, g->l5, &q);
   *l = q.l;
   if (!ok) return 0;
   v[TS_A1] = s->a1[i]; v[TS_KF] = g->kF; v[TS_KW1] = g->kW1; v[TS_A0] = q.A0;
-  v[TS_DFMU] = q.dFmu; v[TS_IV] = q.iV; v[TS_L5] = g->l5; v[TS_SPARE] = 0.0;
-  for (int j = 0; j < TS_NQ; j++) d[j] = 0.0;
+  v[TS_DFMU] = q.dFmu; v[TS_IV] = q.iV; v[TS_L5] = g->l5;
   if (g->dstate != 1) return 1;
   /* dl/dl5 = 1 (l = l0 - l5max - C_att1 + l5), dFs/dl5 = -k_m, d(1/V)/dl = -V'/V^2 */
   double dd;
@@ -739,7 +739,7 @@ static int tseg_node(const pf_model *m, const pf_sim *s, size_t i, double v[TS_N
   d[TS_A0] = (dF0 + m->p.spring.k_m) * g->dl5;
   d[TS_DFMU] = dd * g->dl5;
   d[TS_IV] = -pf__muscle_dV_dl(&m->mk, q.l) * q.iV * q.iV * g->dl5;
-  d[TS_L5] = g->dl5; d[TS_SPARE] = 0.0;
+  d[TS_L5] = g->dl5;
   return 1;
 }
 
@@ -760,15 +760,15 @@ static int tseg_l_inside(const pf_model *m, const pf_sim *s, int interp, size_t 
   return l - B > margin && l + B < mu - margin;
 }
 
-/* The time cubic of segment i (pf_tseg) from the node values (tseg_node) of its two
- * samples; returns ok: 0 where it does not reproduce the a1 path within tol[] at the
- * segment's midpoint, or the muscle length may leave (0, h) on it (tseg_l_inside). */
+/* The time cubic of segment i (pf_tseg) into T from the node values v, a1-derivatives d
+ * (tseg_node) and muscle length l0 of its two samples; returns ok: 0 where it does not
+ * reproduce the a1 path within tol[] at the segment's midpoint, or the muscle length may
+ * leave (0, h) on it (tseg_l_inside). T is written last (it may hold the nodes). */
 static int tseg_fill(const pf_model *m, const pf_sim *s, int interp, size_t i, const double tol[TS_NQ],
+                     const double *v0, const double *d0, double l0, const double *v1, const double *d1,
                      pf_tseg *T) {
   const pf_geo *g = &s->geo[i];
   if (g->herm != 1 && g->herm != 2) return 0;
-  double v0[TS_NQ], v1[TS_NQ], d0[TS_NQ], d1[TS_NQ], l0, l1;
-  if (!tseg_node(m, s, i, v0, d0, &l0) || !tseg_node(m, s, i + 1, v1, d1, &l1)) return 0;
   if (!tseg_l_inside(m, s, interp, i, l0)) return 0;
   const double h = s->t[i + 1] - s->t[i];
   double r0 = 0.0, r1 = 0.0; /* the interpolant's slopes at the two ends of the segment */
@@ -792,23 +792,23 @@ static int tseg_fill(const pf_model *m, const pf_sim *s, int interp, size_t i, c
     }
   }
   /* herm = 2: a1 does not move (r0 = r1 = 0, v1 = v0), the sample's values */
-  memset(T, 0, sizeof *T);
-  pf__tseg_set(T, 0, TS_A1, s->a1[i]);
+  double c[4][TS_NQ] = {{0}}; /* the coefficients, then copied row by row */
+  c[0][TS_A1] = s->a1[i];
   if (interp == PF_INTERP_LINEAR) {
-    pf__tseg_set(T, 1, TS_A1, (s->a1[i + 1] - s->a1[i]) / h); /* pf__input_a1_seg's slope */
+    c[1][TS_A1] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
   } else {
-    pf__tseg_set(T, 1, TS_A1, s->cc[i]);
-    pf__tseg_set(T, 2, TS_A1, s->cb[i]);
-    pf__tseg_set(T, 3, TS_A1, s->ca[i]);
+    c[1][TS_A1] = s->cc[i]; c[2][TS_A1] = s->cb[i]; c[3][TS_A1] = s->ca[i];
   }
   const double ih = 1.0 / h;
   for (int j = TS_KF; j <= TS_L5; j++) {
     const double m0 = d0[j] * r0, m1 = d1[j] * r1, sl = g->herm == 2 ? 0.0 : (v1[j] - v0[j]) * ih;
-    pf__tseg_set(T, 0, j, v0[j]);
-    pf__tseg_set(T, 1, j, m0);
-    pf__tseg_set(T, 2, j, (3 * sl - 2 * m0 - m1) * ih);
-    pf__tseg_set(T, 3, j, (m0 + m1 - 2 * sl) * ih * ih);
+    c[0][j] = v0[j];
+    c[1][j] = m0;
+    c[2][j] = (3 * sl - 2 * m0 - m1) * ih;
+    c[3][j] = (m0 + m1 - 2 * sl) * ih * ih;
   }
+  _Static_assert(sizeof c == sizeof T->q, "pf_tseg rows are the TS_NQ columns in order");
+  memcpy(T->q, c, sizeof c);
   return 1;
 }
 
@@ -824,16 +824,32 @@ static void fill_tseg(const pf_model *m, pf_sim *s) {
                        memcmp(&s->tseg_km, &p->muscle, sizeof s->tseg_km) == 0 &&
                        memcmp(&s->tseg_ks, &p->spring, sizeof s->tseg_ks) == 0))
     return;
+  /* Each sample's node once: its values, derivatives and muscle length parked in its own
+   * entry (q[0], q[1], q[2] lane 0; n_max entries, so sample n - 1 has one too) and its
+   * flag in tseg_ok, then the segments in order (segment i overwrites entry i only after
+   * reading it, and entry i + 1 is read before its own segment). */
   double mx[TS_NQ] = {0};
   for (size_t i = 0; i < s->n; i++) {
     double v[TS_NQ], d[TS_NQ], l;
-    if (!tseg_node(m, s, i, v, d, &l)) continue; /* its segments take the a1 path */
+    pf_tseg *T = &s->tseg[i];
+    s->tseg_ok[i] = (unsigned char)tseg_node(m, s, i, v, d, &l);
+    if (!s->tseg_ok[i]) continue; /* its segments take the a1 path */
+    memcpy(T->q[0], v, sizeof T->q[0]); /* a row of pairs is the TS_NQ columns in order */
+    memcpy(T->q[1], d, sizeof T->q[1]);
+    pf__tseg_set(T, 2, 0, l);
     for (int q = 0; q < TS_NQ; q++) mx[q] = fabs(v[q]) > mx[q] ? fabs(v[q]) : mx[q]; /* inline: fmax is a call */
   }
   double tol[TS_NQ];
   for (int q = 0; q < TS_NQ; q++) tol[q] = PF_TSEG_REL * mx[q];
-  for (size_t i = 0; i + 1 < s->n; i++)
-    s->tseg_ok[i] = (unsigned char)tseg_fill(m, s, p->input.interp, i, tol, &s->tseg[i]);
+  for (size_t i = 0; i + 1 < s->n; i++) {
+    double v0[TS_NQ], d0[TS_NQ], v1[TS_NQ], d1[TS_NQ];
+    const pf_tseg *A = &s->tseg[i], *B = &s->tseg[i + 1];
+    memcpy(v0, A->q[0], sizeof v0); memcpy(d0, A->q[1], sizeof d0);
+    memcpy(v1, B->q[0], sizeof v1); memcpy(d1, B->q[1], sizeof d1);
+    const int ok = s->tseg_ok[i] && s->tseg_ok[i + 1];
+    s->tseg_ok[i] = (unsigned char)(ok && tseg_fill(m, s, p->input.interp, i, tol, v0, d0, pf__tseg_c(A, 2, 0),
+                                                    v1, d1, &s->tseg[i]));
+  }
   memcpy(&s->tseg_key, &p->input, sizeof s->tseg_key);
   memcpy(&s->tseg_km, &p->muscle, sizeof s->tseg_km);
   memcpy(&s->tseg_ks, &p->spring, sizeof s->tseg_ks);
