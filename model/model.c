@@ -449,6 +449,8 @@ pf_model *pf_model_create(const pf_params *p, pf_error *err) {
   m->wn2 = p->valve.omega_n * p->valve.omega_n;
   m->two_zwn = 2.0 * p->valve.zeta * p->valve.omega_n;
   m->mg = p->linkage.m_c * p->environment.g;
+  m->Fx_lo = pf__tendon_floor(p);
+  m->zero = 0.0;
   if (!(p->linkage.l2 * p->linkage.l2 + p->linkage.h2 * p->linkage.h2 > 0.0)) {
     pf_seterr(err, PF_ERR_INVALID, "linkage.l2 and linkage.h2 are both zero: the coupler has no length");
     free(m);

@@ -50,6 +50,12 @@ struct pf_model {
   double p1_max;     /* K_V V_max: clamp of the valve output, Pa (gauge) */
   double wn2, two_zwn; /* omega_n^2 and 2 zeta omega_n */
   double mg;         /* m_c g, N */
+  /* Floors of the two clips of the right-hand side, max(x, floor): the tendon's, 0 for a
+   * unilateral tendon, -inf for a bilateral one (pf__tendon_clip_lo), and the contact's,
+   * 0. Read from the model rather than written as literals so that each max compiles to
+   * one instruction (a compiler does not fold a literal 0 into a max, whose result at
+   * x = -0 depends on the operand order; here it is x either way). */
+  double Fx_lo, zero;
   double ahi, alo;   /* assemblable range containing the working range, rad */
 };
 
@@ -140,11 +146,14 @@ static inline double pf__spring_force(const pf_params *p, double C_att) {
   return p->spring.k_m * C_att + p->spring.F_m0;
 }
 /* F_x from the unclipped Fx0 = F_mu - spring force. */
-static inline double pf__tendon_clip_if(int unilateral, double Fx0) {
-  return (unilateral && Fx0 < 0.0) ? 0.0 : Fx0;
+/* The clip as max(Fx0, lo): lo = 0 (unilateral) or -inf (bilateral), the same values
+ * (-0 and NaN stay). */
+static inline double pf__tendon_clip_lo(double lo, double Fx0) { return lo > Fx0 ? lo : Fx0; }
+static inline double pf__tendon_floor(const pf_params *p) {
+  return p->linkage.tendon == PF_TENDON_UNILATERAL ? 0.0 : -INFINITY;
 }
 static inline double pf__tendon_clip(const pf_params *p, double Fx0) {
-  return pf__tendon_clip_if(p->linkage.tendon == PF_TENDON_UNILATERAL, Fx0);
+  return pf__tendon_clip_lo(pf__tendon_floor(p), Fx0);
 }
 static inline double pf__tendon_tension(const pf_params *p, double Fmu, double C_att) {
   return pf__tendon_clip(p, Fmu - pf__spring_force(p, C_att));

@@ -73,16 +73,15 @@ static inline int sat_side(double v, double lo, double hi) { return v < lo ? -1 
 
 /* What the right-hand side is specialised on: per-run constants, so that the hot loop
  * carries no branch for an absent feature (simulate.c instantiates the stages for each
- * value; every other caller passes rhs_flags at run time, the same code). RF_UNI: a
- * unilateral tendon (the clip); RF_VREF: a replayed command (no controller output in
- * the state derivative); RF_PID: Ki or Kd nonzero (else u = Kp e, the same number as
- * Kp e + 0 z_I + 0 de, and z_I never freezes). */
-enum { RF_UNI = 1, RF_VREF = 2, RF_PID = 4 };
+ * value; every other caller passes rhs_flags at run time, the same code). RF_VREF: a
+ * replayed command (no controller output in the state derivative); RF_PID: Ki or Kd
+ * nonzero (else u = Kp e, the same number as Kp e + 0 z_I + 0 de, and z_I never
+ * freezes). The tendon mode costs no branch (pf__tendon_clip_lo) and is not one of them. */
+enum { RF_VREF = 1, RF_PID = 2 };
 static inline int rhs_flags(const pf_model *m, const pf_sim *s) {
   const pf_params *p = &m->p;
-  const int uni = p->linkage.tendon == PF_TENDON_UNILATERAL ? RF_UNI : 0;
-  if (s->has_vref) return uni | RF_VREF;
-  return uni | (p->controller.Ki != 0.0 || p->controller.Kd != 0.0 ? RF_PID : 0);
+  if (s->has_vref) return RF_VREF;
+  return p->controller.Ki != 0.0 || p->controller.Kd != 0.0 ? RF_PID : 0;
 }
 
 /* The state-independent links of sections 3-4 at tendon length l5: stroke, muscle length,
@@ -121,12 +120,12 @@ static inline __attribute__((always_inline)) void alg_at(const ctx *c, const int
   const pf_params *p = &m->p;
   A->pg = y[2] - p->environment.p_atm;
   A->Fx0 = A0 + dFmu * A->pg;
-  A->Fx = pf__tendon_clip_if(fl & RF_UNI, A->Fx0);
-  A->taut = !(fl & RF_UNI) || A->Fx > 0.0; /* 0: slack side */
+  A->Fx = pf__tendon_clip_lo(m->Fx_lo, A->Fx0);
+  A->taut = p->linkage.tendon != PF_TENDON_UNILATERAL || A->Fx > 0.0; /* 0: slack side */
   A->F = kF * A->Fx + m->mg * kW1;
   A->dac = a1 - c->ac;
   A->contact = A->dac > 0.0;
-  A->Fref = p->object.K_obj * (A->contact ? A->dac : 0.0);
+  A->Fref = p->object.K_obj * (m->zero < A->dac ? A->dac : m->zero); /* contact ? dac : 0 */
   A->e = A->Fref - A->F;
   A->de = (A->e - y[4]) * m->inv_Tf;
   A->u = p->controller.Kp * A->e;
@@ -137,9 +136,8 @@ static inline __attribute__((always_inline)) void alg_at(const ctx *c, const int
 }
 
 /* The first four switching functions (NG) from the chain. */
-static inline __attribute__((always_inline)) void alg_switch(const pf_params *p, const int fl, const alg_pt *A,
-                                                             double *g) {
-  g[0] = (fl & RF_UNI) ? A->Fx0 : 1.0;
+static inline __attribute__((always_inline)) void alg_switch(const pf_params *p, const alg_pt *A, double *g) {
+  g[0] = p->linkage.tendon == PF_TENDON_UNILATERAL ? A->Fx0 : 1.0;
   g[1] = A->dac;
   g[2] = A->vin - p->valve.V_min;
   g[3] = A->vin - p->valve.V_max;
@@ -235,7 +233,7 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, const int fl
   double x; /* the ratio the flow used: downstream over upstream */
   const double G = pf__flow_x(&m->fk, P1, y[2], &x);
   if (g) {
-    alg_switch(p, fl, &A, g);
+    alg_switch(p, &A, g);
     g[4] = y[0];
     g[5] = y[0] - m->p1_max;
     g[6] = x - m->fk.x_lam;

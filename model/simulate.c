@@ -1034,28 +1034,22 @@ static int rk_stages_any(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
-/* One instance of the 3(2) stages per value of rhs_flags (6 of them). */
+/* One instance of the 3(2) stages per value of rhs_flags. */
 #define PF_BS32_INSTANCE(fl) \
   static __attribute__((noinline)) int bs32_stages_##fl(ctx *c, rk_run *R) { return bs32_stages(c, R, fl); }
 PF_BS32_INSTANCE(0)
 PF_BS32_INSTANCE(1)
 PF_BS32_INSTANCE(2)
-PF_BS32_INSTANCE(3)
-PF_BS32_INSTANCE(4)
-PF_BS32_INSTANCE(5)
-_Static_assert(RF_UNI == 1 && RF_VREF == 2 && RF_PID == 4, "the instances above are rhs_flags' values");
+_Static_assert(RF_VREF == 1 && RF_PID == 2, "the instances above are rhs_flags' values");
 
 /* rk_stages_any outside the sliding mode, with the 3(2) pair written out and specialised
- * on the run's rhs_flags (RF_VREF excludes RF_PID: values 6 and 7 do not occur). */
+ * on the run's rhs_flags (RF_VREF excludes RF_PID: 3 does not occur). */
 static int rk_stages(ctx *c, rk_run *R) {
   if (R->tb != &BS32) return rk_stages_any(c, R);
   switch (c->s->rhs_fl) {
   case 0: return bs32_stages_0(c, R);
-  case 1: return bs32_stages_1(c, R);
-  case 2: return bs32_stages_2(c, R);
-  case 3: return bs32_stages_3(c, R);
-  case 4: return bs32_stages_4(c, R);
-  default: return bs32_stages_5(c, R);
+  case RF_VREF: return bs32_stages_1(c, R);
+  default: return bs32_stages_2(c, R);
   }
 }
 
