@@ -33,10 +33,11 @@ static void help(void) {
          "  DIR/synthesis/             linkage synthesis for a 95th-percentile index finger\n\n"
          "  --out DIR    output directory (default out)\n"
          "  --data DIR   the shipped datasets directory (default datasets)\n"
-         "  --quick      a faster first look (about 75 %% of the CPU time): identification\n"
-         "               without the validation run, design without its verification fit and\n"
-         "               with one comparison run, a 5 x 5 sensitivity grid instead of 9 x 9,\n"
-         "               synthesis with 40 generations instead of 120\n"
+         "  --quick      a faster first look: identification without the validation run,\n"
+         "               design without its verification fit and with one comparison run, a\n"
+         "               5 x 5 sensitivity grid instead of 9 x 9, synthesis with 40\n"
+         "               generations instead of 120 (measured: 68-85 %% of the full demo's CPU\n"
+         "               time, see README.md)\n"
          "  -q, --quiet  errors only\n"
          "  -h, --help   this text\n\n"
          "All reports and the index DIR/README.md are written together at the end (an existing\n"
@@ -265,7 +266,7 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
       {"quick", no_argument, 0, 'Q'},       CLI_OPTS_QUIET_HELP, {0, 0, 0, 0}};
   cli_getopt g;
   cli_getopt_init(&g, &c, argc, argv, opts);
-  for (int ch; (ch = cli_getopt_next(&g));) {
+  for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
     switch (ch) {
     case 'o': if (cli_once(&c, &out, opts, ch)) return CLI_USAGE; break;
     case 'd': if (cli_once(&c, &data, opts, ch)) return CLI_USAGE; break;

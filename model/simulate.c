@@ -412,19 +412,10 @@ static void prepare_geo_models(const pf_model *m, pf_sim *s) {
   }
 }
 
-/* dS/dt for every sensitivity at the point L just evaluated by pf__plant. */
+/* dS/dt for every sensitivity at the point L just evaluated by pf__plant (plant.c: the
+ * sliding mode's right-hand side shares it). */
 static int sens_rhs(ctx *c, lin *L, const double *S, double *dS) {
-  pf_sim *s = c->s;
-  pf__linearize(c->m, L);
-  if (s->ngeo) {
-    const int st = pf__geo_dirs(c->m, s, L->a1, c->m->p.muscle.volume_change);
-    if (st != PF_OK) {
-      c->err_t = L->t; c->err_a1 = L->a1; c->err_l = NAN; c->err_what = st;
-      return st;
-    }
-  }
-  pf__tangents(c, L, S, dS, NULL);
-  return PF_OK;
+  return (int)pf__sens_rhs(c, L, S, dS);
 }
 
 /* Right-hand side of the state and, with sensitivities on, of every S_j. */
@@ -1308,9 +1299,9 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   error_scales(m, s, atol, off, cap);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
-  if ((st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err)) != PF_OK)
-    return st;
-  s->st.rhs_evals = c.nrhs;
+  st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err);
+  s->st.rhs_evals = c.nrhs; /* also of a failed run: the accuracy guard counts its reruns' cost */
+  if (st != PF_OK) return st;
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
   return PF_OK;

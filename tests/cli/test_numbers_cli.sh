@@ -29,13 +29,15 @@ expect 1 "--set muscle.E=0x1: '0x1' is not a number" -- "$PF" params --set muscl
 expect 1 "non-finite value 'inf' for linkage.l1" -- "$PF" params --set linkage.l1=inf
 expect 1 "non-finite value 'nan' for linkage.l1" -- "$PF" params --set linkage.l1=nan
 expect 1 "'0x1p3' is not a number (linkage.l1" -- "$PF" params --set linkage.l1=0x1p3
+expect 1 "'info' is not a number (linkage.l1" -- "$PF" params --set linkage.l1=info
+expect 1 "non-finite value 'inf mm' for linkage.l1" -- "$PF" params --set 'linkage.l1=inf mm'
 
 # --- an option with a unit
 expect 2 "--duration '0x8s': expected a number with a unit (s)" -- "$PF" design --duration 0x8s --out d.ini
 [ -e d.ini ] && fail "--duration 0x8s: an output file was written"
 # plain numeric options and number lists
 expect 2 "--max-corr '0x1'" -- "$PF" design --max-corr 0x1 --out d.ini
-expect 2 "--finger 0x28,25,20" -- "$PF" synthesize finger --finger 0x28,25,20 --out l.ini
+expect 2 "--finger '0x28,25,20'" -- "$PF" synthesize finger --finger 0x28,25,20 --out l.ini
 
 [ $fails = 0 ] || exit 1
 echo "numbers: ok"
