@@ -14,10 +14,15 @@
  * Gauss-Newton steps of the other parameters (x_j held; the estimate's Jacobian as a chord,
  * so a step costs one plain simulation, not a sensitivity run) move back towards the
  * profile, and the lowest cost counts. The lower ratio of the two ends is
- * res->nonlin[j]; below options.nonlin_limit id_diag.c flags the parameter
- * (PF_ID_FLAG_NONLIN): the data allow values beyond that end of the interval. A probe
- * that leaves the bounds is shortened to the bound (the prediction with it); a probe the
- * model cannot simulate is a ratio of 0 (the interval reaches where the model fails).
+ * res->nonlin[j] (res->nonlin_end[j] says what decided it, res->nonlin_at[j] where);
+ * below options.nonlin_limit id_diag.c flags the parameter (PF_ID_FLAG_NONLIN): the data
+ * allow values beyond that end of the interval. A probe that leaves the bounds is
+ * shortened to the bound (the prediction with it); one shortened to less than one
+ * standard error is not taken (its predicted rise, < 1/2, is of the order of the cost
+ * noise of the coarse simulations over t^2: at 1e-3 of the interval a ratio of -400 was
+ * noise, and the bound is the limit there). A probe the model cannot simulate is a ratio
+ * of 0 (PF_ID_PROBE_NOSIM: the interval reaches where the model fails); a cost below the
+ * estimate's is a negative ratio (PF_ID_PROBE_BELOW: not a minimum along that path).
  *
  * Cost: 2n plain simulations (plus one per profile step) at the
  * coarse tolerance (fit_rtol without a coarse phase), against a reference simulation of
@@ -102,6 +107,8 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
   const double dj = id_dpdx(P, j, pr->x[j]);
   const double cjj = res->cov[j * n + j] / (dj * dj), ajj = Ai[j * n + j];
   *ratio = NAN;
+  res->nonlin_end[j] = PF_ID_PROBE_RISE;
+  res->nonlin_at[j] = NAN;
   if (!(cjj > 0) || !(ajj > 0)) return PF_OK;
   const double h = res->tcrit * sqrt(cjj); /* half-width of the interval in x_j */
   for (int side = -1; side <= 1; side += 2) {
@@ -109,7 +116,7 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
     for (int i = 0; i < n; i++) d[i] = side * h * Ai[i * n + j] / ajj;
     const double f = inside_fraction(P, pr->x, d);
     const double pred = 0.5 * (f * h) * (f * h) / ajj;
-    if (!(f > 0) || !(pred > 0)) continue;
+    if (!(f * res->tcrit >= 1) || !(pred > 0)) continue; /* a bound within one s.e. */
     for (int i = 0; i < n; i++) xp[i] = pr->x[i] + f * d[i];
     double c = 0;
     int st = cost_at(pr, xp, &c);
@@ -117,28 +124,29 @@ static int probe_param(probe *pr, int j, const double *Ai, pf_id_result *res, do
     double q = st ? 0.0 : (c - pr->c0) / pred, cr;
     /* Gauss-Newton steps of the others towards the profile while they still gain */
     for (int it = 0; !st && q > P->o->nonlin_refine && it < NONLIN_GN_STEPS; it++) {
-      if (refine(pr, j, xp, &cr) != 0 || !((cr - pr->c0) / pred < q)) break;
+      const int rs = refine(pr, j, xp, &cr); /* its simulations' NOMEM reaches no callback flag */
+      if (rs == PF_ERR_NOMEM) return PF_ERR_NOMEM;
+      if (rs != 0 || !((cr - pr->c0) / pred < q)) break;
       q = (cr - pr->c0) / pred;
     }
     if (pr->L->nomem) return PF_ERR_NOMEM;
-    *ratio = isnan(*ratio) ? q : fmin(*ratio, q);
+    if (isnan(*ratio) || q < *ratio) {
+      *ratio = q;
+      res->nonlin_end[j] = st ? PF_ID_PROBE_NOSIM : q < 0 ? PF_ID_PROBE_BELOW : PF_ID_PROBE_RISE;
+      res->nonlin_at[j] = id_to_phys(P, j, xp[j]);
+    }
   }
   return PF_OK;
 }
 
 pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const double *J,
-                          pf_id_result *res, pf_error *err) {
+                          const double *Ai, pf_id_result *res, pf_error *err) {
   const int n = P->n;
   const long m = P->m;
   for (int j = 0; j < n; j++) res->nonlin[j] = NAN;
-  if (!res->cov_ok || !(P->o->nonlin_limit > 0)) return PF_OK;
-  /* A^-1 of the weighted Jacobian at the estimate: the quadratic model's profile paths */
-  double A[PF_ID_MAXP * PF_ID_MAXP] = {0}, Ai[PF_ID_MAXP * PF_ID_MAXP];
-  for (long i = 0; i < m; i++)
-    for (int a = 0; a < n; a++)
-      for (int b = 0; b <= a; b++) A[a * n + b] += J[i * n + a] * J[i * n + b];
-  if (id_chol(A, n) != 0) return PF_OK;
-  id_chol_inverse(A, n, Ai);
+  /* Ai = A^-1 of the weighted Jacobian at the estimate (id_covariance's): the quadratic
+   * model's profile paths */
+  if (!res->cov_ok || !Ai || !(P->o->nonlin_limit > 0)) return PF_OK;
   probe pr = {L, x, malloc((size_t)m * sizeof(double)), J, 0};
   if (!pr.r) {
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the interval probes");
