@@ -786,12 +786,16 @@ typedef struct dopt {
   int have_best[2];
   int evals, budget, cancelled;
   double rho;
+  nlopt_opt cur; /* the optimiser running (NULL between phases): a cancel stops it */
 } dopt;
 
 /* Mean criterion over the robust points and the worst relative limit violation g
  * (<= 0: every limit holds at every point). */
 static void dopt_eval(dopt *D, const double *z) {
   const int nv = fam_nvars(D->f);
+  /* cancelled: no more simulations (CRS2's initial population does not look at
+   * nlopt_force_stop, so the stop below alone would leave it simulating to its budget) */
+  if (D->cancelled) return;
   if (D->have_cache && !memcmp(z, D->zc, (size_t)nv * sizeof *z)) return;
   memcpy(D->zc, z, (size_t)nv * sizeof *z);
   D->have_cache = 1;
@@ -838,6 +842,9 @@ static void dopt_eval(dopt *D, const double *z) {
   if (D->o->progress &&
       D->o->progress(D->evals, D->budget, D->have_best[b] ? D->best_crit[b] : NAN, D->o->progress_user))
     D->cancelled = 1;
+  /* every callback (objective and constraints of either phase) evaluates here: stop the
+   * running optimiser at once, not after its budget (nlopt_force_stop on that handle) */
+  if (D->cancelled && D->cur) nlopt_force_stop(D->cur);
 }
 
 static double obj_penalised(unsigned n, const double *z, double *grad, void *user) {
@@ -845,7 +852,6 @@ static double obj_penalised(unsigned n, const double *z, double *grad, void *use
   (void)grad;
   dopt *D = user;
   dopt_eval(D, z);
-  if (D->cancelled) nlopt_force_stop(NULL);
   return D->obj + D->rho * (fmax(0, D->g) + fmax(0, D->gc));
 }
 
@@ -899,7 +905,9 @@ static int dopt_run(dopt *D, double *z) {
     nlopt_set_maxeval(g, D->o->global_evals);
     double zg[2 * PF_DESIGN_MAXLEVELS + 1];
     memcpy(zg, z, nv * sizeof *z);
+    D->cur = g;
     nlopt_optimize(g, zg, &fval);
+    D->cur = NULL;
     nlopt_destroy(g);
     if (D->cancelled) return PF_ERR_CANCELLED;
   }
@@ -922,7 +930,9 @@ static int dopt_run(dopt *D, double *z) {
     nlopt_set_initial_step(l, dz);
     double zl[2 * PF_DESIGN_MAXLEVELS + 1];
     memcpy(zl, z, nv * sizeof *z);
+    D->cur = l;
     nlopt_optimize(l, zl, &fval);
+    D->cur = NULL;
     nlopt_destroy(l);
     if (D->cancelled) return PF_ERR_CANCELLED;
   }

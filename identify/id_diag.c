@@ -80,7 +80,9 @@ static void misfit(const id_prob *P, const double *r, pf_id_result *res) {
   const double lo = E * id_chisq_quantile(o->misfit_alpha / 2, nu, 0) / nu;
   const double hi = E * id_chisq_quantile(o->misfit_alpha / 2, nu, 1) / nu;
   const double xa = z * z * (res->s2_angle_var > 0 ? res->s2_angle_var : 0);
-  res->s2_lo = E - sqrt((E - lo) * (E - lo) + xa);
+  /* s^2 >= 0: a wide angle spread reaches below 0, where the band says "any small s^2"
+   * (the same decisions as the unclamped end; a negative bound reads as nonsense) */
+  res->s2_lo = fmax(0.0, E - sqrt((E - lo) * (E - lo) + xa));
   res->s2_hi = E + sqrt((hi - E) * (hi - E) + xa);
   res->misfit = 0;
   if (!(res->s2 >= res->s2_lo && res->s2 <= res->s2_hi)) res->misfit |= PF_ID_MISFIT_S2;

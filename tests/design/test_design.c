@@ -451,6 +451,32 @@ static void test_options(const pf_params *p) {
   CHECK_STR_CONTAINS(err.msg, "working range");
 }
 
+/* Cancels the design at its third criterion evaluation. */
+static int cancel_at_3(int evals, int budget, double best, void *user) {
+  (void)budget, (void)best;
+  ++*(int *)user;
+  return evals >= 3;
+}
+
+/* A cancel stops the running optimiser at once, in either phase (it ran the whole budget
+ * when the stop was not sent to the optimiser's own handle). */
+static void test_design_cancel(const pf_params *p, const pf_id_spec *sp) {
+  for (int phase = 0; phase < 2; phase++) {
+    pf_design_options o;
+    small_options(&o, 4, 8, phase == 0 ? 40 : 0, 40);
+    int calls = 0;
+    o.progress = cancel_at_3;
+    o.progress_user = &calls;
+    pf_design_result r;
+    pf_error err;
+    CHECK(pf_design_optimize(p, sp, &o, &r, &err) == PF_ERR_CANCELLED);
+    CHECK_STR_CONTAINS(err.msg, "cancelled");
+    if (!(r.evals <= 4)) fprintf(stderr, "phase %d: %d evaluations after the cancel at 3\n", phase, r.evals);
+    CHECK(r.evals <= 4 && calls <= 4);
+    pf_design_result_free(&r);
+  }
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   pf_params p;
@@ -460,6 +486,7 @@ int main(void) {
   test_options(&p);
   test_fim_vs_fd(&p, &sp);
   test_staircase(&p, &sp);
+  test_design_cancel(&p, &sp);
   test_design_small(&p, &sp);
   PF_TEST_END();
 }
