@@ -214,6 +214,22 @@ static inline v2d v2_abs(v2d x) {
   return (v2d)((v2i)x & m);
 }
 static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+/* a > b ? a : b and a < b ? a : b in each lane (so a NaN in either gives b): SSE2's maxpd
+ * and minpd are exactly these (GCC does not find them in v2_sel's masks). */
+static inline v2d v2_max(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_maxpd(a, b);
+#else
+  return v2_sel(a > b, a, b);
+#endif
+}
+static inline v2d v2_min(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_minpd(a, b);
+#else
+  return v2_sel(a < b, a, b);
+#endif
+}
 
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
  * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
@@ -263,7 +279,7 @@ static inline __attribute__((always_inline)) double kink_fraction(const double *
   v2d pm = {0.0, 0.0};
   for (int k = 0; k + 1 < NG; k += 2) {
     const v2d pk = v2_ld(g0 + k) * v2_ld(g1 + k);
-    pm = v2_sel(pk < pm, pk, pm);
+    pm = v2_min(pk, pm);
   }
   const double plast = (NG % 2) ? g0[NG - 1] * g1[NG - 1] : 0.0;
   if (!(pm[0] < 0.0 || pm[1] < 0.0 || plast < 0.0)) return 2.0;
@@ -1078,10 +1094,10 @@ static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *
                   e3 * v2_ld(&R->K[3][i]);
     const v2d o = v2_ld(off + i);
     const v2d a0 = v2_abs(v2_ld(R->y + i) - o), a1 = v2_abs(v2_ld(R->y1 + i) - o);
-    const v2d a = v2_sel(a0 > a1, a0, a1), cp = v2_ld(cap + i);
-    const v2d sc = v2_ld(atol + i) + rtol * v2_sel(a < cp, a, cp);
+    const v2d a = v2_max(a0, a1), cp = v2_ld(cap + i);
+    const v2d sc = v2_ld(atol + i) + rtol * v2_min(a, cp);
     const v2d r = v2_abs(E * h) / sc;
-    en2 = v2_sel(r > en2, r, en2);
+    en2 = v2_max(r, en2);
   }
   double en = en2[1] > en2[0] ? en2[1] : en2[0];
   const int i = 4;
