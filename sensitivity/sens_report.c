@@ -166,6 +166,15 @@ void pf_study_reading(const pf_study *s, char *buf, size_t len) {
       cat(buf, len, "%s: not applicable on this input. ", mname(j));
       continue;
     }
+    if (best == 0) { /* every one exactly 0: none "matters most" */
+      int range_nz = 0; /* a parameter at nominal 0 with a slope (ranked apart, below) */
+      for (size_t q = 0; s->method == PF_STUDY_LOCAL && q < k; q++)
+        range_nz |= s->local[j * k + q].range_norm && isfinite(s->local[j * k + q].normalized) &&
+                    s->local[j * k + q].normalized != 0;
+      cat(buf, len, "%s does not move with any varied parameter%s (every %s is 0). ", mname(j),
+          range_nz ? " of nonzero nominal value" : "", what);
+      continue;
+    }
     double shown = best;
     if (s->method == PF_STUDY_LOCAL) shown = s->local[j * k + bq].normalized;
     cat(buf, len, "%s %s %s (%s = %.3g%s). ", pname(s, bq),
@@ -261,6 +270,11 @@ static int sec_nominal(pf_report *r, const pf_study *s) {
 /* runs_csv: the name of the runs CSV written beside the report, NULL if none. */
 static int sec_failures(pf_report *r, const pf_study *s, int lvl, const char *runs_csv) {
   pf_report_heading(r, lvl, "Failed runs");
+  if (s->nwarned) { /* simulated, but the accuracy guard doubts F */
+    char w[1024];
+    pf_study_guard_warning(s, w, sizeof w);
+    pf_report_warning(r, "Accuracy guard: %s.", w);
+  }
   if (s->nfailed == 0) return pf_report_para(r, "All %zu runs were simulated.", s->nrun);
   pf_report_warning(r, "%zu of %zu runs could not be simulated; they are excluded from every number above and below%s.",
                     s->nfailed, s->nrun, s->nominal_ok ? "" : " (including the nominal point, so local results are undefined)");
