@@ -82,6 +82,16 @@ static void transient_params(int c, pf_params *p) {
   }
 }
 
+/* The converged reference of p into sr: Dormand-Prince at rtol = atol = tol, exact
+ * kinematics, unguarded. */
+static int reference(const pf_params *p, double tol, const pf_run_data *in, pf_sim *sr) {
+  pf_params q = *p;
+  q.solver.method = PF_METHOD_DP54;
+  q.solver.rtol = q.solver.atol = tol;
+  q.solver.max_steps = 1e8;
+  return run(&q, in, sr, 1, 0);
+}
+
 static size_t hold_step(double fs, double *t, double *a) {
   const size_t n = (size_t)(2.0 * fs) + 1;
   for (size_t i = 0; i < n; i++) {
@@ -92,20 +102,33 @@ static size_t hold_step(double fs, double *t, double *a) {
   return n;
 }
 
-int main(void) {
-  pf_error err;
+/* The two shipped inputs and the workspaces the parts share. */
+typedef struct fixture {
   pf_run_data pfm, stp;
-  memset(&pfm, 0, sizeof pfm);
-  memset(&stp, 0, sizeof stp);
-  CHECK(pf_run_read(PF_SOURCE_DIR "/datasets/paper_free_motion.csv", &pfm, &err) == PF_OK);
-  CHECK(pf_run_read(PF_SOURCE_DIR "/datasets/steps.csv", &stp, &err) == PF_OK);
-  const size_t n = pfm.n > stp.n ? pfm.n : stp.n;
-  pf_sim *s = pf_sim_create(n, &err), *sr = pf_sim_create(n, &err), *s2 = pf_sim_create(n, &err);
-  double *F1 = malloc(n * sizeof *F1), *F2 = malloc(n * sizeof *F2);
-  CHECK(s && sr && s2 && F1 && F2);
+  pf_sim *s, *sr, *s2; /* guarded runs, references, a second workspace */
+  double *F1;          /* a saved force trace */
+} fixture;
 
-  /* the reference P loops: no risk seen, bit-identical to the unguarded run */
-  const pf_run_data *refs[2] = {&pfm, &stp};
+static const struct {
+  const char *name;
+  int steps; /* input: 0 paper_free_motion, 1 steps */
+  double Kp, Ki, zeta;
+  int bilateral;
+  double ref_tol; /* of the Dormand-Prince reference (the limit cycle's sliding steps
+                     underflow at 1e-11) */
+} cases[] = {
+    {"valve zeta = 0.1, P", 0, 0.28, 0.0, 0.1, 0, 1e-11},
+    {"Kp = 0.9 V/N, pushing tendon", 1, 0.9, 0.0, 1.5, 1, 1e-11},
+    {"Kp = 0.85 V/N", 1, 0.85, 0.0, 1.5, 0, 1e-11},
+    {"PI, Ki = 5 V/(N s), valve zeta = 0.11", 1, 0.26, 5.0, 0.11, 0, 1e-11},
+    {"limit cycle, Ki = 100 V/(N s)", 0, 0.28, 100.0, 1.8, 0, 1e-10},
+};
+
+/* The reference P loops: no risk seen, bit-identical to the unguarded run. */
+static void test_reference(fixture *F) {
+  pf_sim *s = F->s;
+  double *F1 = F->F1;
+  const pf_run_data *refs[2] = {&F->pfm, &F->stp};
   for (int r = 0; r < 2; r++) {
     pf_params p;
     base(&p);
@@ -120,34 +143,23 @@ int main(void) {
            g->guard_predicted_N, g->guard_decay_per_s);
   }
 
-  static const struct {
-    const char *name;
-    int steps; /* input: 0 paper_free_motion, 1 steps */
-    double Kp, Ki, zeta;
-    int bilateral;
-    double ref_tol; /* of the Dormand-Prince reference (the limit cycle's sliding steps
-                       underflow at 1e-11) */
-  } cases[] = {
-      {"valve zeta = 0.1, P", 0, 0.28, 0.0, 0.1, 0, 1e-11},
-      {"Kp = 0.9 V/N, pushing tendon", 1, 0.9, 0.0, 1.5, 1, 1e-11},
-      {"Kp = 0.85 V/N", 1, 0.85, 0.0, 1.5, 0, 1e-11},
-      {"PI, Ki = 5 V/(N s), valve zeta = 0.11", 1, 0.26, 5.0, 0.11, 0, 1e-11},
-      {"limit cycle, Ki = 100 V/(N s)", 0, 0.28, 100.0, 1.8, 0, 1e-10},
-  };
+}
+
+/* The lightly damped loops: wrong without the guard, refined within the promise. */
+static void test_loops(fixture *F) {
+  pf_error err;
+  pf_sim *s = F->s, *sr = F->sr, *s2 = F->s2;
+  double *F1 = F->F1;
   const int nc = (int)(sizeof cases / sizeof cases[0]);
   for (int c = 0; c < nc; c++) {
-    const pf_run_data *in = cases[c].steps ? &stp : &pfm;
+    const pf_run_data *in = cases[c].steps ? &F->stp : &F->pfm;
     pf_params p;
     base(&p);
     p.controller.Kp = cases[c].Kp;
     p.controller.Ki = cases[c].Ki;
     p.valve.zeta = cases[c].zeta;
     if (cases[c].bilateral) p.linkage.tendon = PF_TENDON_BILATERAL;
-    pf_params q = p;
-    q.solver.method = PF_METHOD_DP54;
-    q.solver.rtol = q.solver.atol = cases[c].ref_tol;
-    q.solver.max_steps = 1e8;
-    CHECK(run(&q, in, sr, 1, 0) == PF_OK);
+    CHECK(reference(&p, cases[c].ref_tol, in, sr) == PF_OK);
     const double *Fr = pf_sim_trace(sr)->F_N;
     CHECK(run(&p, in, s, 0, 0) == PF_OK); /* unguarded: the old default */
     const double e_old = max_diff(pf_sim_trace(s)->F_N, Fr, in->n);
@@ -178,135 +190,153 @@ int main(void) {
       CHECK(pf_sim_set_sensitivities(s2, 0, NULL, &err) == PF_OK);
     }
   }
-  /* Transients the settled linearisation does not see: after the step onto the object the
-   * loop rings at 1-3 N with the valve and muscle pressures kilopascals apart, where the
-   * flow's conductance is a tenth of the laminar one and the loop nearly undamped. Case 0
-   * was 1.9e-4 N off without a warning (the settled prediction 1.4e-5 N): the linearisation
-   * at the trace's own state sees the risk, the check run at 10x looser tolerances
-   * confirms it and the run is refined. Case 1 is seen too, and the check clears it: the
-   * first run is returned bit for bit (with its sensitivities), no refinement. */
-  {
-    const size_t nt = 4001;
-    double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa), *Fu = malloc(nt * sizeof *Fu);
-    double *Su = malloc(nt * sizeof *Su);
-    CHECK(tt && aa && Fu && Su);
-    for (int c = 0; c < 2; c++) {
-      pf_run_data in;
-      memset(&in, 0, sizeof in);
-      in.n = hold_step(transient_fs[c], tt, aa);
-      in.time_s = tt;
-      in.alpha1_rad = aa;
-      pf_params p;
-      transient_params(c, &p);
-      pf_params q = p;
-      q.solver.method = PF_METHOD_DP54;
-      q.solver.rtol = q.solver.atol = 1e-11;
-      q.solver.max_steps = 1e8;
-      CHECK(run(&q, &in, sr, 1, 0) == PF_OK);
-      const double *Fr = pf_sim_trace(sr)->F_N;
-      const int idx = pf_param_index("flow.C");
-      CHECK(pf_sim_set_sensitivities(s2, 1, &idx, &err) == PF_OK);
-      CHECK(run(&p, &in, s2, 0, 0) == PF_OK); /* unguarded, with a sensitivity */
-      const pf_sim_stats gu = *pf_sim_get_stats(s2);
-      const double e_old = max_diff(pf_sim_trace(s2)->F_N, Fr, in.n);
-      memcpy(Fu, pf_sim_trace(s2)->F_N, in.n * sizeof *Fu);
-      memcpy(Su, pf_sim_sensitivity(s2, 0, 0), in.n * sizeof *Su);
-      /* the settled prediction alone is within the margin: the old guard made no run */
-      CHECK(gu.guard_predicted_N < 0.25 * F_TOL);
-      CHECK(gu.guard & PF_GUARD_TRANSIENT);
-      CHECK(run(&p, &in, s2, 0, 1) == PF_OK);
-      const pf_sim_stats *g = pf_sim_get_stats(s2);
-      const double e_new = max_diff(pf_sim_trace(s2)->F_N, Fr, in.n);
-      printf("transient case %d: unguarded %.2e N (settled prediction %.2e N, at the trace's state %.2e N), "
-             "check estimate %.2e N, guarded %.2e N, bits %d, %ld + %ld evaluations\n",
-             c, e_old, g->guard_predicted_N, g->guard_transient_N, g->guard_check_N, e_new, g->guard,
-             g->rhs_evals, g->guard_evals);
-      CHECK((g->guard & PF_GUARD_TRANSIENT) && (g->guard & PF_GUARD_CHECKED) && !(g->guard & PF_GUARD_WARN));
-      CHECK(e_new <= F_TOL);
-      /* the check's estimate is of the right size: within a factor 3 of the real error */
-      CHECK(g->guard_check_N <= 3 * e_old && e_old <= 3 * g->guard_check_N);
-      if (c == 0) {
-        CHECK(e_old > F_TOL);
-        CHECK((g->guard & PF_GUARD_RISK) && (g->guard & PF_GUARD_REFINED));
-      } else {
-        CHECK(!(g->guard & (PF_GUARD_RISK | PF_GUARD_REFINED)));
-        CHECK(memcmp(Fu, pf_sim_trace(s2)->F_N, in.n * sizeof *Fu) == 0);
-        CHECK(memcmp(Su, pf_sim_sensitivity(s2, 0, 0), in.n * sizeof *Su) == 0);
-        CHECK(g->rhs_evals == gu.rhs_evals && g->steps == gu.steps);
-        CHECK(g->guard_evals > 0 && g->guard_evals < g->rhs_evals); /* the check is cheaper */
-      }
-      CHECK(pf_sim_set_sensitivities(s2, 0, NULL, &err) == PF_OK);
-    }
-    free(tt); free(aa); free(Fu); free(Su);
-  }
+}
 
-  /* A trace whose tendon is slack at the middle of each of the guard's 8 windows but taut in
-   * short presses between them (a1 at the contact angle, a 25 deg press late in each
-   * window): F sees the state there, so the guard linearises at the taut sample
-   * nearest the middle and predicts an error, not 0 (it skipped the slack middles and
-   * predicted 0). */
-  {
-    const size_t nt = 2001;
-    double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa);
-    CHECK(tt && aa);
-    for (size_t i = 0; i < nt; i++) {
-      tt[i] = (double)i / 1000.0;
-      const double w = (fmod(tt[i], 0.25) - 0.15) / 0.09; /* a press over [0.15, 0.24) s of 0.25 s */
-      aa[i] = PF_DEG2RAD(20.0 + (w > 0.0 && w < 1.0 ? 25.0 * sin(PF_PI * w) * sin(PF_PI * w) : 0.0));
-    }
+/* Transients the settled linearisation does not see: after the step onto the object the
+ * loop rings at 1-3 N with the valve and muscle pressures kilopascals apart, where the
+ * flow's conductance is a tenth of the laminar one and the loop nearly undamped. Case 0
+ * was 1.9e-4 N off without a warning (the settled prediction 1.4e-5 N): the linearisation
+ * at the trace's own state sees the risk, the check run at 10x looser tolerances
+ * confirms it and the run is refined. Case 1 is seen too, and the check clears it: the
+ * first run is returned bit for bit (with its sensitivities), no refinement. */
+static void test_transients(fixture *F) {
+  pf_error err;
+  pf_sim *sr = F->sr, *s2 = F->s2;
+  const size_t nt = 4001;
+  double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa), *Fu = malloc(nt * sizeof *Fu);
+  double *Su = malloc(nt * sizeof *Su);
+  CHECK(tt && aa && Fu && Su);
+  for (int c = 0; c < 2; c++) {
     pf_run_data in;
     memset(&in, 0, sizeof in);
-    in.n = nt;
+    in.n = hold_step(transient_fs[c], tt, aa);
     in.time_s = tt;
     in.alpha1_rad = aa;
     pf_params p;
-    base(&p);
-    CHECK(run(&p, &in, s, 0, 1) == PF_OK);
-    const pf_trace *tr = pf_sim_trace(s);
-    int slack_mid = 1;
-    size_t taut = 0;
-    for (int j = 0; j < 8; j++) slack_mid &= tr->Fx_N[(size_t)((j + 0.5) * (double)nt / 8)] == 0.0;
-    for (size_t i = 0; i < nt; i++) taut += tr->Fx_N[i] > 0.0;
-    const pf_sim_stats *g = pf_sim_get_stats(s);
-    printf("presses between slack middles: %zu of %zu samples taut, predicted %.2e N, slowest decay %.3g 1/s\n",
-           taut, nt, g->guard_predicted_N, g->guard_decay_per_s);
-    CHECK(slack_mid && taut > 0);
-    CHECK(g->guard_predicted_N > 0.0 && isfinite(g->guard_decay_per_s));
-    free(tt); free(aa);
-  }
-
-  /* a refinement that exhausts the step budget: the first run is returned (bit-identical to
-   * the unguarded run at the same budget) with PF_GUARD_BUDGET and a warning, and the
-   * failed rerun's evaluations are counted in guard_evals */
-  {
-    const pf_run_data *in = &pfm;
-    pf_params p;
-    base(&p);
-    p.controller.Kp = cases[0].Kp;
-    p.valve.zeta = cases[0].zeta;
-    CHECK(run(&p, in, s, 0, 0) == PF_OK);
-    const pf_sim_stats *g0 = pf_sim_get_stats(s);
-    const long attempts = g0->steps + g0->rejected + g0->kinks, evals = g0->rhs_evals;
-    p.solver.max_steps = 2.0 * (double)attempts; /* the refinement needs ~4.6x the steps */
-    CHECK(run(&p, in, s, 0, 0) == PF_OK);
-    memcpy(F1, pf_sim_trace(s)->F_N, in->n * sizeof *F1);
-    CHECK(run(&p, in, s, 0, 1) == PF_OK);
-    const pf_sim_stats *g = pf_sim_get_stats(s);
-    printf("step budget %.0f: guard bits %d, %ld + %ld evaluations\n", p.solver.max_steps, g->guard,
+    transient_params(c, &p);
+    CHECK(reference(&p, 1e-11, &in, sr) == PF_OK);
+    const double *Fr = pf_sim_trace(sr)->F_N;
+    const int idx = pf_param_index("flow.C");
+    CHECK(pf_sim_set_sensitivities(s2, 1, &idx, &err) == PF_OK);
+    CHECK(run(&p, &in, s2, 0, 0) == PF_OK); /* unguarded, with a sensitivity */
+    const pf_sim_stats gu = *pf_sim_get_stats(s2);
+    const double e_old = max_diff(pf_sim_trace(s2)->F_N, Fr, in.n);
+    memcpy(Fu, pf_sim_trace(s2)->F_N, in.n * sizeof *Fu);
+    memcpy(Su, pf_sim_sensitivity(s2, 0, 0), in.n * sizeof *Su);
+    /* the settled prediction alone is within the margin: the old guard made no run */
+    CHECK(gu.guard_predicted_N < 0.25 * F_TOL);
+    CHECK(gu.guard & PF_GUARD_TRANSIENT);
+    CHECK(run(&p, &in, s2, 0, 1) == PF_OK);
+    const pf_sim_stats *g = pf_sim_get_stats(s2);
+    const double e_new = max_diff(pf_sim_trace(s2)->F_N, Fr, in.n);
+    printf("transient case %d: unguarded %.2e N (settled prediction %.2e N, at the trace's state %.2e N), "
+           "check estimate %.2e N, guarded %.2e N, bits %d, %ld + %ld evaluations\n",
+           c, e_old, g->guard_predicted_N, g->guard_transient_N, g->guard_check_N, e_new, g->guard,
            g->rhs_evals, g->guard_evals);
-    CHECK((g->guard & PF_GUARD_BUDGET) && (g->guard & PF_GUARD_WARN) && !(g->guard & PF_GUARD_REFINED));
-    CHECK(memcmp(F1, pf_sim_trace(s)->F_N, in->n * sizeof *F1) == 0);
-    CHECK(g->rhs_evals == evals);
-    /* the first run's evaluations and the failed rerun's (it ran into the budget of 2x the
-     * first run's attempts, 3 evaluations each less the FSAL reuse) */
-    CHECK(g->guard_evals > 2 * evals);
+    CHECK((g->guard & PF_GUARD_TRANSIENT) && (g->guard & PF_GUARD_CHECKED) && !(g->guard & PF_GUARD_WARN));
+    CHECK(e_new <= F_TOL);
+    /* the check's estimate is of the right size: within a factor 3 of the real error */
+    CHECK(g->guard_check_N <= 3 * e_old && e_old <= 3 * g->guard_check_N);
+    if (c == 0) {
+      CHECK(e_old > F_TOL);
+      CHECK((g->guard & PF_GUARD_RISK) && (g->guard & PF_GUARD_REFINED));
+    } else {
+      CHECK(!(g->guard & (PF_GUARD_RISK | PF_GUARD_REFINED)));
+      CHECK(memcmp(Fu, pf_sim_trace(s2)->F_N, in.n * sizeof *Fu) == 0);
+      CHECK(memcmp(Su, pf_sim_sensitivity(s2, 0, 0), in.n * sizeof *Su) == 0);
+      CHECK(g->rhs_evals == gu.rhs_evals && g->steps == gu.steps);
+      CHECK(g->guard_evals > 0 && g->guard_evals < g->rhs_evals); /* the check is cheaper */
+    }
+    CHECK(pf_sim_set_sensitivities(s2, 0, NULL, &err) == PF_OK);
   }
-  free(F1);
-  free(F2);
-  pf_sim_destroy(s);
-  pf_sim_destroy(sr);
-  pf_sim_destroy(s2);
-  pf_run_free(&pfm);
-  pf_run_free(&stp);
+  free(tt); free(aa); free(Fu); free(Su);
+}
+
+/* A trace whose tendon is slack at the middle of each of the guard's 8 windows but taut in
+ * short presses between them (a1 at the contact angle, a 25 deg press late in each
+ * window): F sees the state there, so the guard linearises at the taut sample
+ * nearest the middle and predicts an error, not 0 (it skipped the slack middles and
+ * predicted 0). */
+static void test_slack_middles(fixture *F) {
+  pf_sim *s = F->s;
+  const size_t nt = 2001;
+  double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa);
+  CHECK(tt && aa);
+  for (size_t i = 0; i < nt; i++) {
+    tt[i] = (double)i / 1000.0;
+    const double w = (fmod(tt[i], 0.25) - 0.15) / 0.09; /* a press over [0.15, 0.24) s of 0.25 s */
+    aa[i] = PF_DEG2RAD(20.0 + (w > 0.0 && w < 1.0 ? 25.0 * sin(PF_PI * w) * sin(PF_PI * w) : 0.0));
+  }
+  pf_run_data in;
+  memset(&in, 0, sizeof in);
+  in.n = nt;
+  in.time_s = tt;
+  in.alpha1_rad = aa;
+  pf_params p;
+  base(&p);
+  CHECK(run(&p, &in, s, 0, 1) == PF_OK);
+  const pf_trace *tr = pf_sim_trace(s);
+  int slack_mid = 1;
+  size_t taut = 0;
+  for (int j = 0; j < 8; j++) slack_mid &= tr->Fx_N[(size_t)((j + 0.5) * (double)nt / 8)] == 0.0;
+  for (size_t i = 0; i < nt; i++) taut += tr->Fx_N[i] > 0.0;
+  const pf_sim_stats *g = pf_sim_get_stats(s);
+  printf("presses between slack middles: %zu of %zu samples taut, predicted %.2e N, slowest decay %.3g 1/s\n",
+         taut, nt, g->guard_predicted_N, g->guard_decay_per_s);
+  CHECK(slack_mid && taut > 0);
+  CHECK(g->guard_predicted_N > 0.0 && isfinite(g->guard_decay_per_s));
+  free(tt); free(aa);
+}
+
+/* a refinement that exhausts the step budget: the first run is returned (bit-identical to
+ * the unguarded run at the same budget) with PF_GUARD_BUDGET and a warning, and the
+ * failed rerun's evaluations are counted in guard_evals */
+static void test_budget(fixture *F) {
+  pf_sim *s = F->s;
+  double *F1 = F->F1;
+  const pf_run_data *in = &F->pfm;
+  pf_params p;
+  base(&p);
+  p.controller.Kp = cases[0].Kp;
+  p.valve.zeta = cases[0].zeta;
+  CHECK(run(&p, in, s, 0, 0) == PF_OK);
+  const pf_sim_stats *g0 = pf_sim_get_stats(s);
+  const long attempts = g0->steps + g0->rejected + g0->kinks, evals = g0->rhs_evals;
+  p.solver.max_steps = 2.0 * (double)attempts; /* the refinement needs ~4.6x the steps */
+  CHECK(run(&p, in, s, 0, 0) == PF_OK);
+  memcpy(F1, pf_sim_trace(s)->F_N, in->n * sizeof *F1);
+  CHECK(run(&p, in, s, 0, 1) == PF_OK);
+  const pf_sim_stats *g = pf_sim_get_stats(s);
+  printf("step budget %.0f: guard bits %d, %ld + %ld evaluations\n", p.solver.max_steps, g->guard,
+         g->rhs_evals, g->guard_evals);
+  CHECK((g->guard & PF_GUARD_BUDGET) && (g->guard & PF_GUARD_WARN) && !(g->guard & PF_GUARD_REFINED));
+  CHECK(memcmp(F1, pf_sim_trace(s)->F_N, in->n * sizeof *F1) == 0);
+  CHECK(g->rhs_evals == evals);
+  /* the first run's evaluations and the failed rerun's (it ran into the budget of 2x the
+   * first run's attempts, 3 evaluations each less the FSAL reuse) */
+  CHECK(g->guard_evals > 2 * evals);
+}
+
+int main(void) {
+  pf_error err;
+  fixture F;
+  memset(&F, 0, sizeof F);
+  CHECK(pf_run_read(PF_SOURCE_DIR "/datasets/paper_free_motion.csv", &F.pfm, &err) == PF_OK);
+  CHECK(pf_run_read(PF_SOURCE_DIR "/datasets/steps.csv", &F.stp, &err) == PF_OK);
+  const size_t n = F.pfm.n > F.stp.n ? F.pfm.n : F.stp.n;
+  F.s = pf_sim_create(n, &err), F.sr = pf_sim_create(n, &err), F.s2 = pf_sim_create(n, &err);
+  F.F1 = malloc(n * sizeof *F.F1);
+  CHECK(F.s && F.sr && F.s2 && F.F1);
+  test_reference(&F);
+  test_loops(&F);
+  test_transients(&F);
+  test_slack_middles(&F);
+  test_budget(&F);
+  free(F.F1);
+  pf_sim_destroy(F.s);
+  pf_sim_destroy(F.sr);
+  pf_sim_destroy(F.s2);
+  pf_run_free(&F.pfm);
+  pf_run_free(&F.stp);
   PF_TEST_END();
 }
