@@ -43,9 +43,13 @@
  * about PF_GUARD_CHECK - 1 times the first run's error, and only where that estimate
  * exceeds the margin is the run refined as above.
  *
- * Cost where no risk is seen: the linearisations (no extra simulation); the result is
- * bit-identical to the unguarded run. Deterministic: the decision reads only the model,
- * the input and the run's own trace, never a clock or a thread count.
+ * Cost where no risk is seen: the linearisations and one pass over three trace columns
+ * (no extra simulation); the result is bit-identical to the unguarded run. What a
+ * linearisation's Jacobian gives (its modes, its error memory) is kept in the workspace
+ * with the Jacobian as the key, compared whole (pf_guard_memo): the same Jacobian gives
+ * the same numbers, so a run that repeats the model and input skips the eigenvalues.
+ * Deterministic: the decision reads only the model, the input and the run's own trace,
+ * never a clock or a thread count, and the memo cannot change it.
  *
  * The trace holds p1, p_mu, e and V_ref but not q1, z_I, z_D; the Jacobian does not
  * depend on q1 (the valve is linear), and z_I, z_D only through the branch of the
@@ -61,8 +65,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Samples of the trace at which the closed loop is linearised (evenly spread). */
-#define PF_GUARD_POINTS 8
+/* The windows of the trace in which the closed loop is linearised: PF_GUARD_POINTS
+ * (sim_internal.h, 8), equal and consecutive. */
 /* Refinement starts where the prediction exceeds this fraction of the target: the
  * prediction is an order-of-magnitude estimate (on the wide sweep the actual error is
  * 0.004-2 times the prediction for nine runs in ten), and the lowest prediction of a run
@@ -197,7 +201,8 @@ static void state_at(const pf_model *m, const pf_sim *s, size_t k, int own, doub
  * does not see the state (a slack tendon) or the plant cannot be evaluated; the slowest
  * decay rate into *sig (1/s; INFINITY if nothing reaches F, NAN if the eigenvalues
  * failed: the memory is then INFINITY). */
-static double memory_at(const pf_model *m, pf_sim *s, size_t k, int own, double *sig) {
+static double memory_at(const pf_model *m, pf_sim *s, size_t k, int own, pf_guard_memo *memo,
+                        double *sig) {
   const pf_params *p = &m->p;
   ctx c = {m, s, isnan(p->object.alpha_contact) ? s->a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
   double y[NY], f[NY], J[NY * NY], wr[NY], wi[NY];
@@ -215,15 +220,40 @@ static double memory_at(const pf_model *m, pf_sim *s, size_t k, int own, double 
     pf__tangent(&c, &L, SP_NONE, NULL, dir, col, NULL);
     for (int i = 0; i < NY; i++) J[i * NY + q] = col[i];
   }
+  if (memo->valid && memcmp(memo->J, J, sizeof J) == 0) { /* the same J: the same modes */
+    *sig = memo->sig;
+    return memo->mem;
+  }
   *sig = modes(J, keep, &nk, wr, wi);
-  if (isnan(*sig)) return INFINITY;
-  return *sig > 0.0 ? error_memory(J, keep, nk, wi) : INFINITY;
+  const double mem = isnan(*sig) ? INFINITY : *sig > 0.0 ? error_memory(J, keep, nk, wi) : INFINITY;
+  memcpy(memo->J, J, sizeof J);
+  memo->sig = *sig;
+  memo->mem = mem;
+  memo->valid = 1;
+  return mem;
 }
 
 /* Whether F sees the state at trace sample k: the tendon carries force (a bilateral one
  * always does; section 4's clip leaves F_x = 0 on the slack side). */
 static int taut_at(const pf_model *m, const pf_sim *s, size_t k) {
   return m->p.linkage.tendon != PF_TENDON_UNILATERAL || s->pub.Fx_N[k] > 0.0;
+}
+
+/* The taut sample of [a, b) nearest to k (a <= k < b, slack; the later of two as near),
+ * b if there is none: a unilateral tendon's F_x above 0 (taut_at). */
+static size_t nearest_taut(const pf_sim *s, size_t k, size_t a, size_t b) {
+  const double *fx = s->pub.Fx_N;
+  const size_t up = b - 1 - k, down = k - a, both = up < down ? up : down;
+  size_t d = 1;
+  for (; d <= both; d++) {
+    if (fx[k + d] > 0.0) return k + d;
+    if (fx[k - d] > 0.0) return k - d;
+  }
+  for (; d <= up; d++)
+    if (fx[k + d] > 0.0) return k + d;
+  for (; d <= down; d++)
+    if (fx[k - d] > 0.0) return k - d;
+  return b;
 }
 
 /* Window j of PF_GUARD_POINTS equal windows of the trace: samples [*a, *b). */
@@ -243,14 +273,10 @@ static double trace_memory(const pf_model *m, pf_sim *s, double *sig) {
   for (int j = 0; j < PF_GUARD_POINTS; j++) {
     size_t a, b, k = (size_t)((j + 0.5) * (double)s->n / PF_GUARD_POINTS);
     window(s, j, &a, &b);
-    for (size_t d = 0; !taut_at(m, s, k); d++) { /* outwards from the middle */
-      if (k < a + d && k + d + 1 >= b) { k = b; break; }
-      if (k + d + 1 < b && taut_at(m, s, k + d + 1)) { k += d + 1; break; }
-      if (d + 1 <= k - a && taut_at(m, s, k - d - 1)) { k -= d + 1; break; }
-    }
+    if (k < b && !taut_at(m, s, k)) k = nearest_taut(s, k, a, b);
     if (k >= b) continue;
     double d;
-    const double mk = memory_at(m, s, k, 0, &d);
+    const double mk = memory_at(m, s, k, 0, &s->guard_memo[j], &d);
     if (isnan(d)) { *sig = NAN; return INFINITY; }
     *sig = fmin(*sig, d);
     mem = fmax(mem, mk);
@@ -258,27 +284,88 @@ static double trace_memory(const pf_model *m, pf_sim *s, double *sig) {
   return mem;
 }
 
+/* The relative pressure drop at a sample, |P1 - P_mu| / max(P1, P_mu) with absolute
+ * pressures (p1 and pm gauge, pa = p_atm; the pressure ratio is 1 minus it): the scalar
+ * twin of drops_max's lanes, the same operations in the same order (the same numbers). */
+static inline double drop_at(double p1, double pm, double pa) {
+  return fabs(p1 - pm) / ((p1 > pm ? p1 : pm) + pa);
+}
+
+/* The largest drop_at over samples [a, b) of the columns p1, pm, counting only the samples
+ * where fx > 0 if fx is not NULL (the tendon taut), 0 if there is none (a NaN drop is
+ * passed over, as by pf__guard_transient_sample's own search). Two lanes at a time (SSE2 on
+ * x86-64), two pairs an iteration. */
+static double drops_max(const double *p1, const double *pm, const double *fx, size_t a, size_t b,
+                        double pa) {
+  const v2d vpa = {pa, pa}, zero = {0.0, 0.0};
+  v2d m0 = zero; /* one chain: each maximum lands in the register of its new drops */
+  size_t i = a;
+  if (fx)
+    for (; i + 4 <= b; i += 4) {
+      const v2d x0 = v2_ld(p1 + i), y0 = v2_ld(pm + i), x1 = v2_ld(p1 + i + 2), y1 = v2_ld(pm + i + 2);
+      const v2d d0 = v2_abs(x0 - y0) / (v2_max(x0, y0) + vpa), d1 = v2_abs(x1 - y1) / (v2_max(x1, y1) + vpa);
+      const v2d t0 = (v2d)((v2i)d0 & (v2_ld(fx + i) > zero)), t1 = (v2d)((v2i)d1 & (v2_ld(fx + i + 2) > zero));
+      m0 = v2_max(t1, v2_max(t0, m0)); /* a NaN drop keeps m0 */
+    }
+  else
+    for (; i + 4 <= b; i += 4) {
+      const v2d x0 = v2_ld(p1 + i), y0 = v2_ld(pm + i), x1 = v2_ld(p1 + i + 2), y1 = v2_ld(pm + i + 2);
+      const v2d d0 = v2_abs(x0 - y0) / (v2_max(x0, y0) + vpa), d1 = v2_abs(x1 - y1) / (v2_max(x1, y1) + vpa);
+      m0 = v2_max(d1, v2_max(d0, m0));
+    }
+  double q = m0[0] > m0[1] ? m0[0] : m0[1];
+  for (; i < b; i++) {
+    const double d = drop_at(p1[i], pm[i], pa);
+    if (d > q && (!fx || fx[i] > 0.0)) q = d;
+  }
+  return q;
+}
+
+/* At most this many blocks a window (a stack array): a block is at least
+ * PF_GUARD_BLOCK_MIN samples, a multiple of 4 (drops_max's iterations). */
+#define PF_GUARD_BLOCKS 16
+#define PF_GUARD_BLOCK_MIN 64
+
+/* The taut sample of window [a, b) with the largest drop_at, the first of equal ones
+ * (model_internal.h). A window whose largest is on the laminar branch is passed over by
+ * transient_memory. The drops of the taut samples are taken two lanes at a time in blocks
+ * (one pass over p1, p_mu and F_x), whose maxima then say where the sample is: in the
+ * first block of the largest. */
+size_t pf__guard_transient_sample(const double *p1, const double *pm, const double *fx, size_t a, size_t b,
+                                  double pa, double xl, double *q) {
+  *q = 0.0;
+  if (b <= a) return SIZE_MAX;
+  size_t bs = (b - a + PF_GUARD_BLOCKS - 1) / PF_GUARD_BLOCKS;
+  bs = bs < PF_GUARD_BLOCK_MIN ? PF_GUARD_BLOCK_MIN : (bs + 3) / 4 * 4;
+  size_t lo = a; /* the first block of the largest */
+  for (size_t c = a; c < b; c += bs) {
+    const double t = drops_max(p1, pm, fx, c, c + bs < b ? c + bs : b, pa);
+    if (t > *q) { *q = t; lo = c; }
+  }
+  if (!(*q > 0.0) || !(1.0 - *q < xl)) return SIZE_MAX;
+  const size_t hi = lo + bs < b ? lo + bs : b;
+  for (size_t i = lo; i < hi; i++)
+    if (drop_at(p1[i], pm[i], pa) == *q && (!fx || fx[i] > 0.0)) return i;
+  *q = 0.0; /* not reached: a block's largest taut drop is one of its samples' */
+  return SIZE_MAX;
+}
+
 /* The linearisation at the trace's own state in each window, at the taut sample where the
- * valve and muscle pressures are furthest apart, if the flow is off its laminar branch
- * there (else the settled linearisation holds): the longest error memory (s). */
+ * valve and muscle pressures are furthest apart (the largest relative drop,
+ * pf__guard_transient_sample),
+ * if the flow is off its laminar branch there (else the settled linearisation holds): the
+ * longest error memory (s). */
 static double transient_memory(const pf_model *m, pf_sim *s) {
-  const pf_trace *tr = &s->pub;
   const double pa = m->p.environment.p_atm, xl = m->p.flow.laminar_ratio;
+  const double *fx = m->p.linkage.tendon == PF_TENDON_UNILATERAL ? s->pub.Fx_N : NULL; /* taut_at */
   double mem = 0.0;
   for (int j = 0; j < PF_GUARD_POINTS; j++) {
-    size_t a, b, k = SIZE_MAX;
+    size_t a, b;
+    double q, d;
     window(s, j, &a, &b);
-    /* the largest relative drop |P1 - P_mu| / max(P1, P_mu) (absolute pressures; the ratio
-     * is 1 minus it) as the fraction dk / mk, compared by products: no division a sample */
-    double dk = 0.0, mk = 1.0;
-    for (size_t i = a; i < b; i++) {
-      const double P1 = tr->p1_Pa[i], Pm = tr->pmu_Pa[i];
-      const double d = fabs(P1 - Pm), mx = (P1 > Pm ? P1 : Pm) + pa;
-      if (d * mk > dk * mx && taut_at(m, s, i)) { dk = d; mk = mx; k = i; }
-    }
-    if (k == SIZE_MAX || !(1.0 - dk / mk < xl)) continue;
-    double d;
-    mem = fmax(mem, memory_at(m, s, k, 1, &d));
+    const size_t k = pf__guard_transient_sample(s->pub.p1_Pa, s->pub.pmu_Pa, fx, a, b, pa, xl, &q);
+    if (k == SIZE_MAX) continue; /* no taut sample off the laminar branch */
+    mem = fmax(mem, memory_at(m, s, k, 1, &s->guard_memo[PF_GUARD_POINTS + j], &d));
   }
   return mem;
 }

@@ -250,5 +250,13 @@ void pf_sim_set_exact_kinematics(pf_sim *s, int exact);
 /* Tests and the accuracy sweep: refine = 0 keeps the accuracy guard's prediction in
  * pf_sim_stats but makes no refinement run (the unguarded result); 1 (default) refines. */
 void pf__sim_set_guard(pf_sim *s, int refine);
+/* The accuracy guard's choice of the transient sample in samples [a, b) of the columns p1,
+ * pm (gauge pressures, Pa) and fx (the tendon tension, N; NULL: a bilateral tendon, taut
+ * throughout): the first sample with fx > 0 where the relative pressure drop
+ * |p1 - pm| / (max(p1, pm) + pa) is largest, that drop into *q; SIZE_MAX (and *q = 0) if
+ * no such sample has a drop above 0 or the largest is on the laminar branch
+ * (1 - drop >= xl). For the guard's test against a plain loop. */
+size_t pf__guard_transient_sample(const double *p1, const double *pm, const double *fx, size_t a, size_t b,
+                                  double pa, double xl, double *q);
 
 #endif

@@ -19,6 +19,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <string.h>
 
 #define NY 5 /* state: p1, q1, P_mu, z_I, z_D */
@@ -82,6 +83,27 @@ static inline v2d v2_ld(const double *p) {
   v2d v;
   memcpy(&v, p, sizeof v);
   return v;
+}
+static inline v2d v2_abs(v2d x) {
+  const v2i m = {INT64_MAX, INT64_MAX};
+  return (v2d)((v2i)x & m);
+}
+static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+/* a > b ? a : b and a < b ? a : b in each lane (so a NaN in either gives b): SSE2's maxpd
+ * and minpd are exactly these (GCC does not find them in v2_sel's masks). */
+static inline v2d v2_max(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_maxpd(a, b);
+#else
+  return v2_sel(a > b, a, b);
+#endif
+}
+static inline v2d v2_min(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_minpd(a, b);
+#else
+  return v2_sel(a < b, a, b);
+#endif
 }
 
 /* The columns are stored as aligned pairs of lanes (q[j][c / 2][c % 2]: the right-hand side
@@ -152,6 +174,18 @@ _Static_assert(sizeof(pf__trace_w) == sizeof(pf_trace) &&
                    offsetof(pf__trace_w, time_s) == offsetof(pf_trace, time_s),
                "pf__trace_w and pf_trace differ in layout");
 
+/* The accuracy guard (guard.c) linearises the loop in PF_GUARD_POINTS windows of the
+ * trace, at two samples each. What it derives from a Jacobian J (the slowest decay and the
+ * error memory) is a function of J alone, so each of the 2 PF_GUARD_POINTS slots keeps its
+ * last J (the key, compared whole) with those results: a run that repeats one (the same
+ * model and input) skips the eigenvalues and the frequency responses. */
+#define PF_GUARD_POINTS 8
+typedef struct pf_guard_memo {
+  double J[NY * NY];
+  double sig, mem;
+  int valid;
+} pf_guard_memo;
+
 struct pf_sim {
   size_t nmax, n;
   double *t, *a1, *vref; /* input (copies) */
@@ -206,6 +240,7 @@ struct pf_sim {
   double *guard_F;  /* the accuracy guard's (guard.c) copy of the previous run's F */
   size_t guard_cap; /* its length */
   int guard_off;    /* 1: no refinement runs (pf__sim_set_guard) */
+  pf_guard_memo guard_memo[2 * PF_GUARD_POINTS]; /* window j settled, PF_GUARD_POINTS + j own */
 };
 
 /* Everything plant() used at one evaluation: values, branch choices and the partial

@@ -209,28 +209,6 @@ static void dense(const rk_tab *tb, double th, double h, int n, const double *y0
   }
 }
 
-static inline v2d v2_abs(v2d x) {
-  const v2i m = {INT64_MAX, INT64_MAX};
-  return (v2d)((v2i)x & m);
-}
-static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
-/* a > b ? a : b and a < b ? a : b in each lane (so a NaN in either gives b): SSE2's maxpd
- * and minpd are exactly these (GCC does not find them in v2_sel's masks). */
-static inline v2d v2_max(v2d a, v2d b) {
-#if defined(__SSE2__)
-  return __builtin_ia32_maxpd(a, b);
-#else
-  return v2_sel(a > b, a, b);
-#endif
-}
-static inline v2d v2_min(v2d a, v2d b) {
-#if defined(__SSE2__)
-  return __builtin_ia32_minpd(a, b);
-#else
-  return v2_sel(a < b, a, b);
-#endif
-}
-
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
  * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
  * c3 = h f0 + h f1 - 2 d, d = y1 - y0 (the interpolant of dense(), in the form that costs

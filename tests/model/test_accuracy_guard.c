@@ -19,6 +19,7 @@
 #include "../pf_test.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -317,6 +318,137 @@ static void test_budget(fixture *F) {
   CHECK(g->guard_evals > 2 * evals);
 }
 
+/* The guard's memo (a Jacobian's modes kept per window, keyed on the whole Jacobian): a
+ * workspace that ran other models, or this one before, decides as a fresh one does, to
+ * the bit: the same predictions, decay rates, flags and F. Three loops on
+ * paper_free_motion (the reference, one refined, the limit cycle) and a transient case
+ * (seen at the trace's own state, checked), in an order that repeats each and changes
+ * the model between runs. */
+static void memo_params(int c, pf_params *p) {
+  if (c == 3) {
+    transient_params(1, p);
+    return;
+  }
+  base(p);
+  const int k = c == 0 ? -1 : c == 1 ? 0 : 4;
+  if (k < 0) return;
+  p->controller.Kp = cases[k].Kp;
+  p->controller.Ki = cases[k].Ki;
+  p->valve.zeta = cases[k].zeta;
+}
+
+static int same_guard(const pf_sim_stats *a, const pf_sim_stats *b) {
+  return a->guard == b->guard && a->guard_evals == b->guard_evals &&
+         memcmp(&a->guard_decay_per_s, &b->guard_decay_per_s, sizeof(double)) == 0 &&
+         memcmp(&a->guard_predicted_N, &b->guard_predicted_N, sizeof(double)) == 0 &&
+         memcmp(&a->guard_transient_N, &b->guard_transient_N, sizeof(double)) == 0 &&
+         memcmp(&a->guard_check_N, &b->guard_check_N, sizeof(double)) == 0 &&
+         memcmp(&a->guard_error_N, &b->guard_error_N, sizeof(double)) == 0;
+}
+
+static void test_memo(fixture *F) {
+  pf_error err;
+  pf_sim *s = F->s;
+  const size_t nt = 4001;
+  double *tt = malloc(nt * sizeof *tt), *aa = malloc(nt * sizeof *aa);
+  double *Fs[4] = {0};
+  pf_sim_stats st[4];
+  pf_run_data hs;
+  memset(&hs, 0, sizeof hs);
+  CHECK(tt && aa);
+  hs.n = hold_step(transient_fs[1], tt, aa);
+  hs.time_s = tt;
+  hs.alpha1_rad = aa;
+  for (int c = 0; c < 4; c++) { /* each on a fresh workspace */
+    const pf_run_data *in = c == 3 ? &hs : &F->pfm;
+    pf_params p;
+    memo_params(c, &p);
+    pf_sim *f = pf_sim_create(in->n, &err);
+    Fs[c] = malloc(in->n * sizeof *Fs[c]);
+    CHECK(f && Fs[c]);
+    CHECK(run(&p, in, f, 0, 1) == PF_OK);
+    st[c] = *pf_sim_get_stats(f);
+    memcpy(Fs[c], pf_sim_trace(f)->F_N, in->n * sizeof *Fs[c]);
+    pf_sim_destroy(f);
+  }
+  CHECK(!(st[0].guard & PF_GUARD_REFINED) && (st[1].guard & PF_GUARD_REFINED) &&
+        (st[3].guard & PF_GUARD_CHECKED));
+  static const int order[] = {1, 0, 0, 2, 1, 3, 0, 3, 3, 2, 2, 1};
+  int same = 0;
+  const int no = (int)(sizeof order / sizeof order[0]);
+  for (int r = 0; r < no; r++) {
+    const int c = order[r];
+    const pf_run_data *in = c == 3 ? &hs : &F->pfm;
+    pf_params p;
+    memo_params(c, &p);
+    CHECK(run(&p, in, s, 0, 1) == PF_OK);
+    const int ok = same_guard(pf_sim_get_stats(s), &st[c]) &&
+                   memcmp(pf_sim_trace(s)->F_N, Fs[c], in->n * sizeof *Fs[c]) == 0;
+    if (!ok) printf("memo: run %d (loop %d) differs from a fresh workspace\n", r, c);
+    same += ok;
+  }
+  printf("memo: %d of %d runs on a reused workspace decided and computed as on a fresh one\n", same, no);
+  CHECK(same == no);
+  for (int c = 0; c < 4; c++) free(Fs[c]);
+  free(tt); free(aa);
+}
+
+/* The guard's choice of the transient sample (pf__guard_transient_sample: two lanes at a
+ * time in blocks) against a plain loop over every sample, on drawn columns: windows of 0
+ * to 300 and 5000 samples at odd offsets, plateaus (equal drops: the first counts), drops
+ * of 0, NaN samples, slack stretches, either tendon, laminar windows (drops below
+ * 1 - xl); and against the product comparison the guard used before (the same samples
+ * but where two drops differ by less than 2 ulp). */
+static uint64_t lcg(uint64_t *x) {
+  *x = *x * 6364136223846793005ULL + 1442695040888963407ULL;
+  return *x >> 11;
+}
+static double unit(uint64_t *x) { return (double)lcg(x) / 9007199254740992.0; }
+
+static void test_transient_scan(void) {
+  enum { NMAXS = 5200 };
+  static double p1[NMAXS], pm[NMAXS], fx[NMAXS];
+  const double pa = 101325.0;
+  uint64_t x = 12345;
+  int cases = 0, same = 0, same_old = 0, found = 0, laminar = 0;
+  for (int r = 0; r < 1500; r++) {
+    const size_t len = r % 50 == 49 ? 5000 : (size_t)(lcg(&x) % 301), a = (size_t)(lcg(&x) % 7), b = a + len;
+    const int kind = (int)(lcg(&x) % 4); /* 0 wide drops, 1 laminar-small, 2 plateaus, 3 mixed */
+    const double xl = r % 3 == 0 ? 0.5 : 0.999;
+    for (size_t i = 0; i < b; i++) {
+      const double base_p = 4e5 * unit(&x);
+      if (kind == 2 && i > 0 && lcg(&x) % 4) { p1[i] = p1[i - 1]; pm[i] = pm[i - 1]; }
+      else if (kind == 1 || (kind == 3 && lcg(&x) % 2)) { p1[i] = base_p; pm[i] = base_p * (1 + 4e-4 * (unit(&x) - 0.5)); }
+      else { p1[i] = base_p; pm[i] = 4e5 * unit(&x) - 2e4; }
+      if (lcg(&x) % 40 == 0) pm[i] = p1[i]; /* a drop of 0 */
+      if (lcg(&x) % 500 == 0) p1[i] = NAN;
+      fx[i] = (i / 17) % 3 == 0 ? 0.0 : 5.0 * unit(&x); /* slack stretches */
+    }
+    const double *f = r % 2 ? fx : NULL;
+    double q;
+    const size_t k = pf__guard_transient_sample(p1, pm, f, a, b, pa, xl, &q);
+    /* the plain loop */
+    size_t kr = SIZE_MAX, ko = SIZE_MAX;
+    double qr = 0.0, dk = 0.0, mk = 1.0;
+    for (size_t i = a; i < b; i++) {
+      if (f && !(f[i] > 0.0)) continue;
+      const double d = fabs(p1[i] - pm[i]), mx = (p1[i] > pm[i] ? p1[i] : pm[i]) + pa;
+      if (d / mx > qr) { qr = d / mx; kr = i; }
+      if (d * mk > dk * mx) { dk = d; mk = mx; ko = i; }
+    }
+    if (kr != SIZE_MAX && !(1.0 - qr < xl)) kr = SIZE_MAX, laminar++;
+    if (ko != SIZE_MAX && !(1.0 - dk / mk < xl)) ko = SIZE_MAX;
+    cases++;
+    found += kr != SIZE_MAX;
+    same += k == kr && (k == SIZE_MAX || memcmp(&q, &qr, sizeof q) == 0);
+    same_old += k == ko;
+    if (k != kr) printf("transient scan: window %d [%zu, %zu): %zu, the plain loop %zu\n", r, a, b, k, kr);
+  }
+  printf("transient scan: %d of %d windows as the plain loop (%d with a sample, %d laminar), %d as the "
+         "product comparison\n", same, cases, found, laminar, same_old);
+  CHECK(same == cases && same_old == cases && found > cases / 3 && laminar > cases / 20);
+}
+
 int main(void) {
   pf_error err;
   fixture F;
@@ -332,6 +464,8 @@ int main(void) {
   test_transients(&F);
   test_slack_middles(&F);
   test_budget(&F);
+  test_memo(&F);
+  test_transient_scan();
   free(F.F1);
   pf_sim_destroy(F.s);
   pf_sim_destroy(F.sr);
