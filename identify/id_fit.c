@@ -259,6 +259,20 @@ static int jac_task(size_t item, int thread, void *user) {
   return 0;
 }
 
+static int jac_task_perturbed(size_t item, int thread, void *user) {
+  return jac_task(item + 1, thread, user);
+}
+
+/* on = 1: every worker's workspace of run k repeats the guard decision of run k's central
+ * run (worker 0's, just made); on = 0: the guard decides again (the default). */
+static void pin_guard(id_lane *L, int on) {
+  const int nr = L->P->nruns;
+  for (int k = 0; k < nr; k++) {
+    const pf_guard_pin pin = on ? pf_guard_decision(pf_sim_get_stats(L->sims[k])) : PF_GUARD_PIN_NONE;
+    for (int t = 0; t < L->nthreads; t++) pf_sim_pin_guard(L->sims[t * nr + k], pin, NULL);
+  }
+}
+
 /* Central-difference columns from the perturbed residuals (one-sided where a perturbed
  * point failed or hit a bound, so that the Jacobian exists wherever the residuals do). */
 static int fd_columns(id_lane *L, const double *x, const double *r, double *J) {
@@ -296,8 +310,19 @@ static int jac_fd(id_lane *L, const double *x, double *r, double *J) {
     L->skip[2 * j + 1] = (xp == x[j]);
     L->skip[2 * j + 2] = (xm == x[j]);
   }
+  /* the central run first: the perturbed runs of each recorded run repeat its accuracy
+   * guard decision (pf_sim_pin_guard), else a pair on both sides of a refinement would
+   * mix two solver settings and a column be off by the unrefined run's error over 2h */
   const size_t items = (size_t)(2 * n + 1);
-  int st = pf_parallel_for(items, L->nthreads, jac_task, L, NULL, NULL);
+  jac_task(0, 0, L);
+  int st = PF_OK;
+  if (!L->item_st[0]) {
+    pin_guard(L, 1);
+    st = pf_parallel_for(items - 1, L->nthreads, jac_task_perturbed, L, NULL, NULL);
+    pin_guard(L, 0);
+  } else {
+    for (size_t i = 1; i < items; i++) L->item_t[i] = 0, L->item_ns[i] = 0, L->item_st[i] = 0;
+  }
   L->n_jac++;
   for (size_t i = 0; i < items; i++) {
     L->sim_s += L->item_t[i];

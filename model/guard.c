@@ -69,10 +69,9 @@
  * that missed the target was 0.37 of it (a P loop on a linear interpolant); the reference
  * inputs predict 0.02-0.03 of it. */
 #define PF_GUARD_MARGIN 0.25
-/* Refinement: the refined run divides rtol and atol by this factor (once; see the file
- * comment), never below PF_GUARD_TOL_MIN (steps of ~45 ulp of t underflow there). */
-#define PF_GUARD_FACTOR 100.0
-#define PF_GUARD_TOL_MIN 1e-12
+/* Refinement: the refined run divides rtol and atol by PF_GUARD_FACTOR (pf_model.h; once,
+ * see the file comment), never below PF_GUARD_TOL_MIN (steps of ~45 ulp of t underflow
+ * there). */
 /* A 1 V margin beyond a valve limit puts the reconstructed command on the saturated
  * branch the trace shows (only the branch matters to the Jacobian). */
 #define PF_GUARD_MARGIN_V 1.0
@@ -387,7 +386,22 @@ static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error 
   return PF_OK;
 }
 
+/* A run with the decision pinned (pf_sim_pin_guard): one run, at the refined tolerances
+ * for PF_GUARD_PIN_REFINED where the guard could refine. */
+static pf_status pinned(const pf_model *m, pf_sim *s, pf_error *err) {
+  const int want = s->guard_pin == PF_GUARD_PIN_REFINED;
+  const int can = m->p.solver.rtol / PF_GUARD_FACTOR >= PF_GUARD_TOL_MIN;
+  pf_model mt;
+  if (want && can) tightened(m, PF_GUARD_FACTOR, &mt);
+  const pf_status st = pf__sim_run(want && can ? &mt : m, s, err);
+  if (st != PF_OK) return st;
+  s->st.guard = PF_GUARD_PINNED | (want ? (can ? PF_GUARD_REFINED : PF_GUARD_WARN) : 0);
+  s->st.guard_rtol = want && can ? mt.p.solver.rtol : m->p.solver.rtol;
+  return PF_OK;
+}
+
 pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
+  if (m && s && s->guard_pin != PF_GUARD_PIN_NONE) return pinned(m, s, err);
   pf_status st = pf__sim_run(m, s, err);
   if (st != PF_OK) return st;
   const pf_params *p = &m->p;
@@ -429,6 +443,20 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
 
 void pf__sim_set_guard(pf_sim *s, int refine) {
   if (s) s->guard_off = !refine;
+}
+
+pf_guard_pin pf_guard_decision(const pf_sim_stats *st) {
+  if (!st) return PF_GUARD_PIN_NONE;
+  return (st->guard & PF_GUARD_REFINED) ? PF_GUARD_PIN_REFINED : PF_GUARD_PIN_SET;
+}
+
+pf_status pf_sim_pin_guard(pf_sim *s, pf_guard_pin pin, pf_error *err) {
+  if (!s) return pf_seterr(err, PF_ERR_INVALID, "pf_sim_pin_guard: NULL workspace");
+  if (pin != PF_GUARD_PIN_NONE && pin != PF_GUARD_PIN_SET && pin != PF_GUARD_PIN_REFINED)
+    return pf_seterr(err, PF_ERR_INVALID, "pf_sim_pin_guard: pin %d: expected 0 (none), 1 (set) or 2 (refined)",
+                     (int)pin);
+  s->guard_pin = pin;
+  return PF_OK;
 }
 
 void pf_guard_warning(const pf_sim_stats *st, double target_N, char *buf, size_t len) {

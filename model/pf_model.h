@@ -392,6 +392,14 @@ typedef struct pf_sim_stats {
                                the loop is less damped than settled */
 #define PF_GUARD_CHECKED 64 /* a check run at tolerances 10x looser estimated the error of the
                                first run (guard_check_N); RISK only if that exceeded the target */
+#define PF_GUARD_PINNED 128 /* the decision was pinned (pf_sim_pin_guard): one run, no
+                               linearisation, check or refinement; REFINED if at the refined
+                               tolerances */
+/* A refinement run divides solver.rtol and solver.atol by this factor (once), never
+ * below PF_GUARD_TOL_MIN: with rtol / PF_GUARD_FACTOR below it the guard cannot refine
+ * (PF_GUARD_WARN). */
+#define PF_GUARD_FACTOR 100.0
+#define PF_GUARD_TOL_MIN 1e-12
 
 /* The accuracy guard's warning for the run whose statistics are st (st->guard has
  * PF_GUARD_WARN), in words, into buf (len >= 1; truncated to fit): what may be off, the
@@ -448,6 +456,38 @@ pf_status pf_sim_input_at(const pf_sim *s, int interp, double t, double *a1, dou
  * NULL. The setting stays until changed and is per workspace (no global state). */
 typedef int (*pf_sim_cancel_fn)(double t_s, void *user);
 void pf_sim_set_cancel(pf_sim *s, pf_sim_cancel_fn cancel, void *user);
+
+/* The accuracy guard's decision pinned for the runs on a workspace (pf_sim_pin_guard). */
+typedef enum pf_guard_pin {
+  PF_GUARD_PIN_NONE = 0,   /* the default: the guard decides after each run (above) */
+  PF_GUARD_PIN_SET = 1,    /* one run at the model's solver.rtol and solver.atol */
+  PF_GUARD_PIN_REFINED = 2 /* one run at solver.rtol and solver.atol / PF_GUARD_FACTOR: the
+                              tolerances of a refined run */
+} pf_guard_pin;
+/* The pin that repeats the decision behind a finished run whose statistics are st
+ * (pf_sim_get_stats, of any workspace): PF_GUARD_PIN_REFINED if st->guard has
+ * PF_GUARD_REFINED (the trace returned was from the refined run), else PF_GUARD_PIN_SET
+ * (no risk seen, a check that cleared the run, a refinement that did not finish or was
+ * not possible); PF_GUARD_PIN_NONE for st NULL. */
+pf_guard_pin pf_guard_decision(const pf_sim_stats *st);
+/* Pins the accuracy guard's decision for the following pf_simulate calls on s. The
+ * guard's decision depends on the parameters, so runs at nearby parameters (a
+ * finite-difference Jacobian: the central run and its perturbed ones) can fall on both
+ * sides of it; their difference then mixes two solver settings and is off by up to the
+ * unrefined run's error over the step, whatever the true derivative. Pinning the perturbed
+ * runs' workspaces to pf_guard_decision of the central run's statistics makes every run
+ * of the quotient use the same tolerances (relative to each model's solver.rtol/atol).
+ * A pinned pf_simulate makes one run at the pinned tolerances: no linearisation, check or
+ * refinement; its statistics carry PF_GUARD_PINNED (plus PF_GUARD_REFINED for
+ * PF_GUARD_PIN_REFINED), guard_rtol the rtol used and the other guard_* members 0. Its
+ * trace is bit-identical to what an unpinned run returns whose guard made that decision.
+ * A PF_GUARD_PIN_REFINED run that fails (step budget) returns its error: it does not fall
+ * back to the set tolerances, which would mix the two settings again. Where solver.rtol /
+ * PF_GUARD_FACTOR < PF_GUARD_TOL_MIN the guard could not have refined: the run is made at
+ * the set tolerances and carries PF_GUARD_WARN. The pin stays until changed (per
+ * workspace; no global state); PF_GUARD_PIN_NONE restores the default. PF_OK, or
+ * PF_ERR_INVALID (message) for s NULL or pin not a pf_guard_pin; err may be NULL. */
+pf_status pf_sim_pin_guard(pf_sim *s, pf_guard_pin pin, pf_error *err);
 /* ---- forward sensitivities */
 
 /* Outputs whose sensitivities are reported (pf_sim_sensitivity). */

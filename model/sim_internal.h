@@ -206,6 +206,7 @@ struct pf_sim {
   double *guard_F;  /* the accuracy guard's (guard.c) copy of the previous run's F */
   size_t guard_cap; /* its length */
   int guard_off;    /* 1: no refinement runs (pf__sim_set_guard) */
+  int guard_pin;    /* pf_guard_pin: the decision pinned (pf_sim_pin_guard), 0: none */
 };
 
 /* Everything plant() used at one evaluation: values, branch choices and the partial

@@ -33,3 +33,10 @@ if(TARGET test_identify_coverage)
   endif()
   set_tests_properties(test_identify_coverage PROPERTIES TIMEOUT 300)
 endif()
+
+# test_identify_fdguard: central differences across the accuracy guard's refine decision;
+# reads datasets/synthetic/steps_noisy.csv from the source tree.
+if(TARGET test_identify_fdguard)
+  target_compile_definitions(test_identify_fdguard PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  set_tests_properties(test_identify_fdguard PROPERTIES TIMEOUT 120)
+endif()
