@@ -168,14 +168,17 @@ static int one(size_t r, int thread, void *user) {
   run.replay = s->replay;
   pf_id_spec spec;
   pf_error err;
-  int st = pf_id_spec_init(&spec, s->fit, &run.params, &err);
+  int st = PF_OK;
   gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
   gsl_rng_set(rng, S->seed * 7919 + r);
-  for (int j = 0; !st && j < spec.n && !S->start_truth; j++) { /* 5-15 % off, either side */
+  for (int j = 0; !st && j < S->np && !S->start_truth; j++) { /* 5-15 % off, either side */
     const double f = 1 + (gsl_rng_uniform(rng) < 0.5 ? -1 : 1) * (0.05 + 0.1 * gsl_rng_uniform(rng));
-    st = pf_param_set(&run.params, spec.idx[j], pf_param_get(&run.params, spec.idx[j]) * f, &err);
+    st = pf_param_set(&run.params, S->idx[j], pf_param_get(&run.params, S->idx[j]) * f, &err);
   }
   gsl_rng_free(rng);
+  /* the bounds a user gets: identify's defaults for the start values (as the CLI's
+   * --fit without --bounds), never from the truth, which a user does not have */
+  if (!st) st = pf_id_spec_init(&spec, s->fit, &run.params, &err);
   pf_id_options o = S->o;
   o.alpha1_step_rad = c.enc_deg * PF_PI / 180;
   if (!s->sigmas_unknown) o.sigma_force_N = c.sigma_F_N, o.sigma_pmu_Pa = c.sigma_pmu_Pa > 0 ? c.sigma_pmu_Pa : 500;
