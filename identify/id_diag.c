@@ -238,9 +238,11 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
                        "a longer recording or a model of the noise is needed", res->hac_capped,
                   res->hac_lag);
   for (int j = 0; j < res->n; j++) {
-    if (res->flags[j] & PF_ID_FLAG_RSE)
-      warn = 1, why(res, "%s is not determined (rel. s.e. %.3g %% > %.0f %%)",
-                    pf_param_info(res->idx[j])->name, 100 * res->rse[j], 100 * o->rse_limit);
+    if (res->flags[j] & PF_ID_FLAG_RSE) {
+      char w[160];
+      warn = 1, why(res, "%s is not determined (%s)", pf_param_info(res->idx[j])->name,
+                    id_rse_words(res, j, o->rse_limit, w, sizeof w));
+    }
     if (res->flags[j] & PF_ID_FLAG_BOUND)
       warn = 1, why(res, "%s ended on a bound", pf_param_info(res->idx[j])->name);
     if ((res->flags[j] & PF_ID_FLAG_NONLIN) && res->nonlin[j] < o->nonlin_limit) {

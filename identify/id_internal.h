@@ -136,6 +136,19 @@ void id_sv_diagnostic(const double *J, long m, int n, pf_id_result *res);
 /* Display value of parameter idx with its unit. */
 void id_show(int idx, double v, char *buf, size_t len);
 
+/* Whether parameter j's relative standard error se / |estimate| says anything: a finite
+ * s.e. and an estimate at least one s.e. away from 0. Nearer to 0 (flow.b driven to ~0,
+ * where the ratio read 5e4 %) it only restates that the estimate is small, and every
+ * output shows the absolute s.e. instead and "n/a" for the relative one (id_text.c). */
+int id_rse_shown(const pf_id_result *res, int j);
+/* Parameter j's relative s.e. in percent as "%.3g" (followed by " %" when pct) or "n/a",
+ * into buf; returns buf. */
+char *id_rse_cell(const pf_id_result *res, int j, int pct, char *buf, size_t len);
+/* Why parameter j is not determined, in words, into buf (returns buf): "rel. s.e. 62.1 %
+ * > 50 %" (limit: the rse_limit, a fraction), or, when the relative s.e. is not shown,
+ * "s.e. 0.0823 against an estimate of 0.000153: within one s.e. of 0" (display units). */
+char *id_rse_words(const pf_id_result *res, int j, double limit, char *buf, size_t len);
+
 /* A fitted parameter's name through the model's one resolver (pf_param_lookup: full
  * "section.key" or a unique short key) into *idx; PF_ERR_INVALID with the resolver's
  * message (plus the short names of the default fit set) or for a word option. The

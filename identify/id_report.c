@@ -163,13 +163,14 @@ static void estimates_table(pf_report *r, const pf_id_result *res) {
     fmt(c[2], 160, res->se[j] / sc, "%.3g");
     fmt(c[3], 160, res->ci_lo[j] / sc, "%.6g");
     fmt(c[4], 160, res->ci_hi[j] / sc, "%.6g");
-    fmt(c[5], 160, 100 * res->rse[j], "%.3g");
+    id_rse_cell(res, j, 0, c[5], 160);
     fmt(c[6], 160, res->se[j] / res->se_classic[j], "%.3g");
     fmt(c[7], 160, 100 * res->input_var_share[j], "%.3g");
     const int f = res->flags[j];
     if (f & PF_ID_FLAG_ABSURD) snprintf(c[8], 160, "ABSURD (far from the start)");
     else if (f & PF_ID_FLAG_NOCOV) snprintf(c[8], 160, "no covariance");
-    else if (f & PF_ID_FLAG_RSE) snprintf(c[8], 160, "NOT determined (rel. s.e.)");
+    else if (f & PF_ID_FLAG_RSE)
+      snprintf(c[8], 160, id_rse_shown(res, j) ? "NOT determined (rel. s.e.)" : "NOT determined (within one s.e. of 0)");
     else if (f & PF_ID_FLAG_CORR)
       snprintf(c[8], 160, "determined, correlated with %s (%.4f)",
                pf_id_short_name(res->idx[res->corr_with[j]], nm, sizeof nm), res->corr_abs[j]);
@@ -181,6 +182,14 @@ static void estimates_table(pf_report *r, const pf_id_result *res) {
   }
   if (t) pf_report_table(r, t);
   pf_table_destroy(t);
+  for (int j = 0; j < res->n; j++)
+    if (isfinite(res->se[j]) && !id_rse_shown(res, j)) {
+      pf_report_para(r, "rel. s.e. n/a: the estimate is within one standard error of 0, where "
+                        "se / |estimate| is no measure of how well the data determine it (it only "
+                        "grows as the estimate nears 0); the std. error column gives the absolute "
+                        "uncertainty.");
+      break;
+    }
 }
 
 static void determined_section(pf_report *r, const pf_id_report_input *in, const pf_id_result *res) {

@@ -175,17 +175,46 @@ static void starts_table(sbuf *s, const pf_id_result *res) {
   }
 }
 
+int id_rse_shown(const pf_id_result *res, int j) {
+  return isfinite(res->se[j]) && isfinite(res->rse[j]) && fabs(res->value[j]) >= res->se[j];
+}
+
+char *id_rse_cell(const pf_id_result *res, int j, int pct, char *buf, size_t len) {
+  if (id_rse_shown(res, j)) snprintf(buf, len, pct ? "%.3g %%" : "%.3g", 100 * res->rse[j]);
+  else snprintf(buf, len, "n/a");
+  return buf;
+}
+
+char *id_rse_words(const pf_id_result *res, int j, double limit, char *buf, size_t len) {
+  if (id_rse_shown(res, j) || !isfinite(res->se[j])) {
+    snprintf(buf, len, "rel. s.e. %.3g %% > %.0f %%", 100 * res->rse[j], 100 * limit);
+  } else {
+    char se[64], v[64];
+    id_show(res->idx[j], res->se[j], se, sizeof se);
+    id_show(res->idx[j], res->value[j], v, sizeof v);
+    snprintf(buf, len, "s.e. %s against an estimate of %s: within one s.e. of 0", se, v);
+  }
+  return buf;
+}
+
 static void param_table(sbuf *s, const pf_id_result *res) {
   sb_printf(s, "%-16s %13s %11s %13s %13s %8s %8s %7s  %s\n", "parameter", "value", "std_error",
             "ci95_low", "ci95_high", "rel_se_%", "se/clas.", "angle_%", "unit");
   for (int j = 0; j < res->n; j++) {
     const pf_param_desc *d = pf_param_info(res->idx[j]);
     const double sc = d->show_scale;
-    sb_printf(s, "%-16s %13.6g %11.4g %13.6g %13.6g %8.3g %8.3g %7.3g  %s\n", d->name,
+    char rse[32];
+    sb_printf(s, "%-16s %13.6g %11.4g %13.6g %13.6g %8s %8.3g %7.3g  %s\n", d->name,
               res->value[j] / sc, res->se[j] / sc, res->ci_lo[j] / sc, res->ci_hi[j] / sc,
-              100 * res->rse[j], res->se[j] / res->se_classic[j], 100 * res->input_var_share[j],
-              d->show_unit);
+              id_rse_cell(res, j, 0, rse, sizeof rse), res->se[j] / res->se_classic[j],
+              100 * res->input_var_share[j], d->show_unit);
   }
+  for (int j = 0; j < res->n; j++)
+    if (isfinite(res->se[j]) && !id_rse_shown(res, j)) {
+      sb_printf(s, "(rel_se_%% n/a: the estimate is within one s.e. of 0, where se/|value| says "
+                   "nothing; std_error is the absolute s.e.)\n");
+      break;
+    }
   if (res->cov_ok && res->cov_method == PF_ID_COV_ROBUST) {
     char an[128] = " (the angle error is not included: unknown)";
     if (res->input_draws) snprintf(an, sizeof an, " + the angle error propagated through the model "
@@ -217,15 +246,21 @@ static void pair_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs, 
     pf_id_short_name(res->idx[pr->j], b, sizeof b);
     const double ra = res->rse[pr->i], rb = res->rse[pr->j];
     const int det = ra <= res->rse_limit && rb <= res->rse_limit;
-    sb_printf(s, "%s %s and %s are correlated (corr %.4f) %s (rel. s.e. %.3g %% and %.3g %%).",
+    char ca[32], cb[32];
+    sb_printf(s, "%s %s and %s are correlated (corr %.4f) %s (rel. s.e. %s and %s).",
               det ? "NOTE:" : "WARNING:", a, b, pr->corr,
-              det ? "but both are determined" : "and not determined separately", 100 * ra, 100 * rb);
+              det ? "but both are determined" : "and not determined separately",
+              id_rse_cell(res, pr->i, 1, ca, sizeof ca), id_rse_cell(res, pr->j, 1, cb, sizeof cb));
     const double ej = pr->ej;
     const char *plain = fabs(ej + 1) < 0.15 ? "/" : fabs(ej - 1) < 0.15 ? "*" : NULL;
     sb_printf(s, " The data determine %s^%.2f %s^%.2f", a, pr->ei, b, ej);
     if (plain) sb_printf(s, " (about %s %s %s)", a, plain, b);
-    sb_printf(s, " = %.5g to %.3g %% (the other combination only to %.3g %%)", pr->value,
-              100 * pr->rse, 100 * pr->rse_worst);
+    sb_printf(s, " = %.5g to %.3g %%", pr->value, 100 * pr->rse);
+    if (id_rse_shown(res, pr->i) && id_rse_shown(res, pr->j))
+      sb_printf(s, " (the other combination only to %.3g %%)", 100 * pr->rse_worst);
+    else /* a relative s.e. of a combination with a parameter near 0 is no measure either */
+      sb_printf(s, " (the other combination not at all: %s is within one s.e. of 0)",
+                id_rse_shown(res, pr->i) ? b : a);
     if (plain && plain[0] == '/' &&
         !strcmp(pf_param_info(res->idx[pr->i])->name, "valve.zeta") &&
         !strcmp(pf_param_info(res->idx[pr->j])->name, "valve.omega_n"))
@@ -248,11 +283,12 @@ static void flag_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs, 
     char adv[1024];
     if (res->flags[j] & (PF_ID_FLAG_RSE | PF_ID_FLAG_NOCOV))
       sb_printf(s, "WARNING: %s is not determined by these data (%s); what would help: %s\n",
-                d->name, (res->flags[j] & PF_ID_FLAG_NOCOV) ? "no covariance" : "rel. s.e. above the limit",
+                d->name, (res->flags[j] & PF_ID_FLAG_NOCOV) ? "no covariance"
+                : id_rse_shown(res, j)               ? "rel. s.e. above the limit"
+                                                     : "its estimate is within one s.e. of 0",
                 pf_id_advice(res, runs, nruns, j, adv, sizeof adv));
     if (res->flags[j] & PF_ID_FLAG_RSE)
-      sb_printf(s, "  (%s: rel. s.e. = %.3g %% > %.0f %%)\n", d->name, 100 * res->rse[j],
-                100 * res->rse_limit);
+      sb_printf(s, "  (%s: %s)\n", d->name, id_rse_words(res, j, res->rse_limit, adv, sizeof adv));
     if (res->flags[j] & PF_ID_FLAG_BOUND) {
       char v[64], a[64], b[64];
       id_show(res->idx[j], res->value[j], v, sizeof v);
@@ -490,6 +526,10 @@ static int table_row(const char *buf, char *nm, size_t len, double *rse) {
   s += k;
   for (int j = 0; j < 5; j++) {
     char *end;
+    if (j == 4 && !strncmp(s + strspn(s, " \t"), "n/a", 3)) { /* id_rse_cell: not shown */
+      *rse = NAN;
+      return 1;
+    }
     const double v = pf_strtod_decimal(s, &end);
     if (end == s || (*end && *end != ' ' && *end != '\t')) return 0;
     if (j == 4) *rse = v;
@@ -569,7 +609,10 @@ pf_status pf_id_read_covariance(const char *path, const pf_id_spec *spec, double
     if (pos[j] < 0)
       return pf_seterr(err, PF_ERR_INVALID, "%s: %s was not fitted there (no covariance for it)", path, want);
     if (!(t.rse[pos[j]] > 0) || !isfinite(t.rse[pos[j]]))
-      return pf_seterr(err, PF_ERR_PARSE, "%s: %s has no finite relative standard error", path, want);
+      return pf_seterr(err, PF_ERR_PARSE,
+                       "%s: %s has no finite relative standard error (n/a there: its estimate is within "
+                       "one s.e. of 0, or the fit had no covariance), which a prior on log %s needs",
+                       path, want, want);
   }
   for (int j = 0; j < spec->n; j++)
     for (int k = 0; k < spec->n; k++) {
