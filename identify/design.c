@@ -183,6 +183,9 @@ typedef struct sens_ws {
   double *SF, *SP, *dA;     /* SENS_MODEL: np x n per point of dF/dlog p, dpmu/dlog p, and
                                n of dF/dalpha_1 at fixed state */
   int *st;                  /* items */
+  pf_guard_pin *pin;        /* npts: the accuracy guard's decision of each point's nominal
+                               run, which its perturbed runs repeat (pf_sim_pin_guard: a
+                               difference must not mix a refined and an unrefined run) */
   double *hold_a, *hold_m;  /* distinct held angles and their offset vectors m (fim_point) */
   int hold_cap;
   pf_error err0;            /* message of the first failed nominal item */
@@ -205,8 +208,11 @@ static int sens_task(size_t item, int thread, void *user) {
   pf_error e;
   pf_model *m = pf_model_create(&p, &e);
   pf_sim *s = w->sims[thread];
+  pf_sim_pin_guard(s, k > 0 ? w->pin[pt] : PF_GUARD_PIN_NONE, NULL);
   int st = m ? pf_simulate(m, s, &e) : e.status;
+  pf_sim_pin_guard(s, PF_GUARD_PIN_NONE, NULL);
   pf_model_destroy(m);
+  if (k == 0) w->pin[pt] = st ? PF_GUARD_PIN_NONE : pf_guard_decision(pf_sim_get_stats(s));
   w->st[item] = st;
   if (st) {
     if (item == 0) w->err0 = e;
@@ -234,6 +240,17 @@ static int sens_task(size_t item, int thread, void *user) {
   return 0;
 }
 
+/* Item i of the nominal runs (one per point) and of the perturbed ones (ipp - 1 per point). */
+static int sens_task_nominal(size_t i, int thread, void *user) {
+  const sens_ws *w = user;
+  return sens_task(i * (size_t)w->ipp, thread, user);
+}
+static int sens_task_perturbed(size_t i, int thread, void *user) {
+  const sens_ws *w = user;
+  const size_t np1 = (size_t)w->ipp - 1;
+  return sens_task(i / np1 * (size_t)w->ipp + 1 + i % np1, thread, user);
+}
+
 static void sens_free(sens_ws *w) {
   if (w->sims)
     for (int t = 0; t < w->nthreads; t++) pf_sim_destroy(w->sims[t]);
@@ -245,6 +262,7 @@ static void sens_free(sens_ws *w) {
   free(w->SP);
   free(w->dA);
   free(w->st);
+  free(w->pin);
   free(w->hold_a);
   free(w->hold_m);
   memset(w, 0, sizeof *w);
@@ -269,6 +287,7 @@ static int sens_init(sens_ws *w, const pf_id_spec *spec, int npts, int central, 
   w->pmu = malloc(items * n * sizeof(double));
   w->p1 = malloc(items * n * sizeof(double));
   w->st = calloc(items, sizeof(int));
+  w->pin = calloc((size_t)npts, sizeof *w->pin);
   w->hold_cap = (int)(n / 2 + 1); /* a held run has >= 2 samples */
   w->hold_a = malloc((size_t)w->hold_cap * sizeof *w->hold_a);
   w->hold_m = malloc((size_t)w->hold_cap * (size_t)w->np * sizeof *w->hold_m);
@@ -277,7 +296,7 @@ static int sens_init(sens_ws *w, const pf_id_spec *spec, int npts, int central, 
     w->SP = malloc(items * (size_t)w->np * n * sizeof(double));
     w->dA = malloc(items * n * sizeof(double));
   }
-  if (!w->sims || !w->F || !w->pmu || !w->p1 || !w->st || !w->hold_a || !w->hold_m ||
+  if (!w->sims || !w->F || !w->pmu || !w->p1 || !w->st || !w->pin || !w->hold_a || !w->hold_m ||
       (w->mode == SENS_MODEL && (!w->SF || !w->SP || !w->dA))) {
     sens_free(w);
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the design's sensitivities");
@@ -303,8 +322,11 @@ static int sens_fd(sens_ws *w, const pf_run_data *exp, const pf_params *pts, pf_
     int st = pf_sim_set_input(w->sims[t], exp->n, exp->time_s, exp->alpha1_rad, exp->vref_V, err);
     if (st) return st;
   }
-  const size_t items = (size_t)w->npts * (size_t)w->ipp;
-  int st = pf_parallel_for(items, w->nthreads, sens_task, w, NULL, NULL);
+  /* the nominal runs first: their guard decisions are pinned on the perturbed ones */
+  const size_t np1 = (size_t)w->ipp - 1;
+  int st = pf_parallel_for((size_t)w->npts, w->nthreads, sens_task_nominal, w, NULL, NULL);
+  if (!st && np1 > 0)
+    st = pf_parallel_for((size_t)w->npts * np1, w->nthreads, sens_task_perturbed, w, NULL, NULL);
   if (st) return pf_seterr(err, st, "cannot run the design's simulations");
   for (int pt = 0; pt < w->npts; pt++) {
     const size_t it0 = (size_t)pt * (size_t)w->ipp;

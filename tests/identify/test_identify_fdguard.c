@@ -17,6 +17,9 @@
  *     the error of identify's new column (the perturbed runs pinned to the central run's
  *     decision), whose own error is the 1e-8 runs' noise;
  *   - identify's Jacobian is bit-identical for 1 and 2 threads;
+ *   - the design's differences (pf_design_evaluate with differences = 1, whose perturbed
+ *     runs are pinned likewise) give zeta's information and predicted rel. s.e. of the
+ *     model's sensitivities (unpinned: off by 1.1e-4 and up to 6e-3 relative);
  *   - pinned runs: pf_guard_decision, PF_GUARD_PINNED and guard_rtol, a pinned run is
  *     bit-identical to the unpinned run whose guard made that decision (refined and not),
  *     a refined pin where the guard could not refine (rtol / 100 < 1e-12) warns and runs
@@ -216,6 +219,22 @@ static void at_centre(bufs *b, double zc, int refined) {
   free(J[0]);
   free(J[1]);
   id_prob_free(&P);
+
+  /* the design's differences (pf_design_evaluate, central) against its sensitivities */
+  pf_run_data ex = d;
+  ex.vref_V = NULL; /* closed loop, as the run was recorded */
+  pf_design_options dop;
+  pf_design_default_options(&dop);
+  pf_design_eval e0, e1;
+  CHECK(pf_design_evaluate(&run.params, &spec, &ex, &dop, &e0, NULL, NULL, &err) == PF_OK);
+  dop.differences = 1;
+  CHECK(pf_design_evaluate(&run.params, &spec, &ex, &dop, &e1, NULL, NULL, &err) == PF_OK);
+  const double dm = e1.fim[jz * n + jz] / e0.fim[jz * n + jz] - 1, dr = e1.rse[jz] / e0.rse[jz] - 1;
+  fprintf(stderr, "  design: M_zeta,zeta from differences / from sensitivities - 1 = %.3g; rse(zeta) %.3g\n",
+          dm, dr);
+  /* with the perturbed runs unpinned: 1.1e-4 and 1.2e-4 (rse 1e-4 and 6e-3) */
+  CHECK(fabs(dm) < 2e-5);
+  CHECK(fabs(dr) < 1e-3);
 }
 
 int main(void) {
