@@ -13,10 +13,9 @@ if(TARGET pf_identify)
   target_link_libraries(test_design_goal PRIVATE pf_identify m)
   target_include_directories(test_design_goal PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   add_test(NAME test_design_goal COMMAND test_design_goal)
-  # under ASan+UBSan the design's simulations run 3-5x slower (57 s of CPU in Release alone)
-  if(PF_SANITIZE)
-    set_tests_properties(test_design_goal PROPERTIES TIMEOUT 900)
-  else()
-    set_tests_properties(test_design_goal PROPERTIES TIMEOUT 300)
-  endif()
+  # under ASan+UBSan the design's simulations run 3-5x slower (57 s of CPU in Release alone);
+  # in Release 300 s was too little on the shared 2-core machine at a load of 9-12 (every
+  # landing between 17:30 and 17:55 UTC on 2026-12-15 timed out here, at 300.2 s), so the
+  # same 900 s: a timeout is a hang detector, not a speed test (bench/ measures speed)
+  set_tests_properties(test_design_goal PROPERTIES TIMEOUT 900)
 endif()
