@@ -43,6 +43,10 @@
  * about PF_GUARD_CHECK - 1 times the first run's error, and only where that estimate
  * exceeds the margin is the run refined as above.
  *
+ * A workspace can be pinned to a decision instead (pf_sim_pin_guard: one run at the set or
+ * at the refined tolerances, nothing else), so that the runs of a difference quotient,
+ * whose parameters may straddle the threshold, all use the central run's tolerances.
+ *
  * Cost where no risk is seen: the linearisations (no extra simulation); the result is
  * bit-identical to the unguarded run. Deterministic: the decision reads only the model,
  * the input and the run's own trace, never a clock or a thread count.
