@@ -168,6 +168,11 @@ struct pf_sim {
   double *buf;                      /* trace storage; the columns that depend on the input
                                        and the parameters only (time, alpha1, l5, stroke,
                                        angles) are written when a cache is filled */
+  double *zI, *zD;                  /* z_I and z_D at the samples: the step loop stores the
+                                       state there (p1 and P_mu in their trace columns) and
+                                       the outputs are computed from it after the run */
+  signed char *held;                /* per sample: the valve limit (-1, +1) the command was
+                                       held at while sliding, else 0 (runs with Ki > 0) */
   union {
     pf__trace_w tr; /* the simulation writes through this view */
     pf_trace pub;   /* and pf_sim_trace hands out this read-only one */

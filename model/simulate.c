@@ -214,42 +214,71 @@ static inline v2d v2_abs(v2d x) {
   return (v2d)((v2i)x & m);
 }
 static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+/* a > b ? a : b and a < b ? a : b in each lane (so a NaN in either gives b): SSE2's maxpd
+ * and minpd are exactly these (GCC does not find them in v2_sel's masks). */
+static inline v2d v2_max(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_maxpd(a, b);
+#else
+  return v2_sel(a > b, a, b);
+#endif
+}
+static inline v2d v2_min(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_minpd(a, b);
+#else
+  return v2_sel(a < b, a, b);
+#endif
+}
+
+/* The state the outputs at sample k read (p1, P_mu, z_I, z_D; not q1): p1 and P_mu into
+ * their trace columns (P_mu absolute until outputs() makes it gauge), z_I and z_D into
+ * the workspace's zI, zD. */
+static inline __attribute__((always_inline)) void put_state(pf_sim *s, size_t k, double p1, double Pmu,
+                                                            double zI, double zD) {
+  s->tr.p1_Pa[k] = p1;
+  s->tr.pmu_Pa[k] = Pmu;
+  s->zI[k] = zI;
+  s->zD[k] = zD;
+}
 
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
  * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
  * c3 = h f0 + h f1 - 2 d, d = y1 - y0 (the interpolant of dense(), in the form that costs
- * least per sample: the coefficients once per step; components 0-3 in two pairs). */
-typedef struct herm5 {
-  v2d y0[2], c1[2], c2[2], c3[2]; /* components 0-1 and 2-3 */
-  double y04, c14, c24, c34;      /* component 4 */
-} herm5;
+ * least per sample: the coefficients once per step), for the components the outputs read
+ * (all but q1), in two pairs: (P_mu, z_I) and (p1, z_D). */
+typedef struct herm4 {
+  v2d y0[2], c1[2], c2[2], c3[2];
+} herm4;
+
+static inline v2d v2_pair(const double *x, int i, int j) { return (v2d){x[i], x[j]}; }
 
 static inline __attribute__((always_inline)) void hermite_coeffs(double h, const double *restrict y0,
                                                                  const double *restrict y1,
                                                                  const double *restrict f0,
-                                                                 const double *restrict f1, herm5 *H) {
+                                                                 const double *restrict f1, herm4 *H) {
   for (int j = 0; j < 2; j++) {
-    const v2d a = v2_ld(y0 + 2 * j), d = v2_ld(y1 + 2 * j) - a;
-    const v2d hf0 = h * v2_ld(f0 + 2 * j), hf1 = h * v2_ld(f1 + 2 * j);
+    const v2d a = j ? v2_pair(y0, 0, 4) : v2_ld(y0 + 2), d = (j ? v2_pair(y1, 0, 4) : v2_ld(y1 + 2)) - a;
+    const v2d hf0 = h * (j ? v2_pair(f0, 0, 4) : v2_ld(f0 + 2)), hf1 = h * (j ? v2_pair(f1, 0, 4) : v2_ld(f1 + 2));
     H->y0[j] = a;
     H->c1[j] = hf0;
     H->c2[j] = 3 * d - 2 * hf0 - hf1;
     H->c3[j] = hf0 + hf1 - 2 * d;
   }
-  const double d = y1[4] - y0[4], hf0 = h * f0[4], hf1 = h * f1[4];
-  H->y04 = y0[4];
-  H->c14 = hf0;
-  H->c24 = 3 * d - 2 * hf0 - hf1;
-  H->c34 = hf0 + hf1 - 2 * d;
 }
 
-/* The state at th from hermite_coeffs. */
-static inline __attribute__((always_inline)) void hermite_state(double th, const herm5 *H, double *restrict out) {
-  for (int j = 0; j < 2; j++) {
-    const v2d v = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
-    memcpy(out + 2 * j, &v, sizeof v);
-  }
-  out[4] = H->y04 + th * (H->c14 + th * (H->c24 + th * H->c34));
+/* Component i of the same interpolant, by itself (the same numbers as a lane of
+ * hermite_coeffs and hermite_put). */
+static inline double hermite_comp(double th, double h, double y0, double y1, double f0, double f1) {
+  const double d = y1 - y0, hf0 = h * f0, hf1 = h * f1;
+  return y0 + th * (hf0 + th * ((3 * d - 2 * hf0 - hf1) + th * (hf0 + hf1 - 2 * d)));
+}
+
+/* The state at th from hermite_coeffs, into sample k (put_state). */
+static inline __attribute__((always_inline)) void hermite_put(double th, const herm4 *H, pf_sim *s, size_t k) {
+  v2d v[2];
+  for (int j = 0; j < 2; j++) v[j] = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
+  put_state(s, k, v[1][0], v[0][0], v[0][1], v[1][1]);
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -263,7 +292,7 @@ static inline __attribute__((always_inline)) double kink_fraction(const double *
   v2d pm = {0.0, 0.0};
   for (int k = 0; k + 1 < NG; k += 2) {
     const v2d pk = v2_ld(g0 + k) * v2_ld(g1 + k);
-    pm = v2_sel(pk < pm, pk, pm);
+    pm = v2_min(pk, pm);
   }
   const double plast = (NG % 2) ? g0[NG - 1] * g1[NG - 1] : 0.0;
   if (!(pm[0] < 0.0 || pm[1] < 0.0 || plast < 0.0)) return 2.0;
@@ -493,8 +522,11 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->tseg = malloc(n_max * sizeof(pf_tseg));
     s->tseg_ok = malloc(n_max);
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
+    s->zI = malloc(2 * n_max * sizeof(double));
+    s->zD = s->zI ? s->zI + n_max : NULL;
+    s->held = malloc(n_max);
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->buf || !s->zI || !s->held) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -511,7 +543,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->buf); free(s->guard_F);
+  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->buf); free(s->zI); free(s->held); free(s->guard_F);
   free(s);
 }
 
@@ -805,29 +837,53 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
   s->samp_valid = 1;
 }
 
-/* The trace columns that depend on the state at sample k, from the output cache: the same
- * numbers as pf__plant_sample. PF_OK or the domain error recorded in c. */
-static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, const double *y) {
-  pf_sim *s = c->s;
-  const pf_samp *o = &s->samp[k];
-  if (k == s->samp_bad) return domain_err(c, s->t[k], s->a1[k], o->l); /* the samples come in order */
-  alg_pt A;
-  alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
-  pf__trace_w *tr = &s->tr;
-  tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
-  tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = A.pg;
-  tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;
-  return PF_OK;
+/* The domain error of the first sample whose muscle length is outside (0, h). */
+static int samp_bad_err(ctx *c, pf_error *err) {
+  const pf_sim *s = c->s;
+  domain_err(c, s->t[s->samp_bad], s->a1[s->samp_bad], s->samp[s->samp_bad].l);
+  return fail_msg(c, err);
 }
 
-/* The outputs at sample k and, with sensitivities, their sensitivities. */
+/* The state at sample k (put_state) and, with sensitivities, their sensitivities. */
 static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *err) {
-  if (store_out(c, k, y) != PF_OK) return fail_msg(c, err);
+  put_state(c->s, k, y[0], y[2], y[3], y[4]);
   if (c->s->np) {
     lin L;
     if (pf__plant_sample(c, k, y, &L) != PF_OK || store_sens(c, k, &L, S) != PF_OK) return fail_msg(c, err);
   }
   return PF_OK;
+}
+
+/* The trace columns that depend on the state, at every sample, from the state the run
+ * stored (put_state) and the output cache: the same numbers as pf__plant_sample. One pass
+ * after the run instead of a call per sample inside the step loop (where every output
+ * value was spilled around the stages). Samples at which the command was held at a
+ * valve limit while sliding (held) report that limit. */
+static void outputs(const ctx *c) {
+  pf_sim *s = c->s;
+  pf__trace_w *tr = &s->tr;
+  const size_t n = s->n;
+  for (size_t k = 0; k < n; k++) {
+    const pf_samp *o = &s->samp[k];
+    const double y[NY] = {tr->p1_Pa[k], 0.0, tr->pmu_Pa[k], s->zI[k], s->zD[k]};
+    alg_pt A;
+    alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
+    tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
+    tr->pmu_Pa[k] = A.pg;
+    tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;
+  }
+}
+
+/* After outputs() of a run that slid along a valve limit: the command at the samples
+ * stored while sliding is that limit (z_I was projected onto it only after each step). */
+static void outputs_held(const ctx *c) {
+  pf_sim *s = c->s;
+  ctx h = *c;
+  for (size_t k = 0; k < s->n; k++)
+    if (s->held[k]) {
+      h.slide = s->held[k];
+      s->tr.vref_V[k] = pf__slide_vref(&h);
+    }
 }
 
 /* Integrator state of one run. S, Stmp, S1, So and KS (7 stages) hold the
@@ -889,7 +945,7 @@ static int sim_init(ctx *c, rk_run *R, pf_error *err) {
   }
   s->seg = 0;
   if (eval(c, s->t[0], R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
-  return store(c, 0, R->y, R->S, err);
+  return store(c, 0, R->y, R->S, err); /* a bad sample 0 failed in pf__plant_sample above */
 }
 
 /* The sensitivity part of stage j: Stmp = S + h sum_l a[j][l] KS_l. */
@@ -983,7 +1039,7 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, c
 
 /* rk_error for Bogacki-Shampine (the hot path), components 0-3 in two pairs: the same
  * numbers. */
-_Static_assert(NY == 5, "rk_error_bs32 and hermite_state are written for 5 states");
+_Static_assert(NY == 5, "rk_error_bs32 and hermite_put are written for 5 states");
 static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *R, const double *atol,
                                                                   const double *off, const double *cap,
                                                                   double rtol) {
@@ -994,10 +1050,10 @@ static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *
                   e3 * v2_ld(&R->K[3][i]);
     const v2d o = v2_ld(off + i);
     const v2d a0 = v2_abs(v2_ld(R->y + i) - o), a1 = v2_abs(v2_ld(R->y1 + i) - o);
-    const v2d a = v2_sel(a0 > a1, a0, a1), cp = v2_ld(cap + i);
-    const v2d sc = v2_ld(atol + i) + rtol * v2_sel(a < cp, a, cp);
+    const v2d a = v2_max(a0, a1), cp = v2_ld(cap + i);
+    const v2d sc = v2_ld(atol + i) + rtol * v2_min(a, cp);
     const v2d r = v2_abs(E * h) / sc;
-    en2 = v2_sel(r > en2, r, en2);
+    en2 = v2_max(r, en2);
   }
   double en = en2[1] > en2[0] ? en2[1] : en2[0];
   const int i = 4;
@@ -1019,27 +1075,40 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
   const int nS = R->nS;
   size_t k = *next;
   if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
-    herm5 hc; /* the state's Hermite (used for BS32) */
-    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], &hc);
-    do {
-      const double th = (s->t[k] - R->t) / R->h;
-      if (th >= 1.0) {
-        memcpy(R->yo, R->y1, sizeof R->yo);
-        if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
-      } else {
-        if (tb == &BS32) /* the state: fixed length, no aliasing (the hot path) */
-          hermite_state(th, &hc, R->yo);
+    if (s->samp_bad < s->n && s->t[s->samp_bad] <= tlim) {
+      *next = s->samp_bad; /* the samples come in order: none before it was bad */
+      return samp_bad_err(c, err);
+    }
+    if (tb == &BS32 && !nS) { /* the hot path: the state the outputs read, by its Hermite */
+      herm4 hc;
+      hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[3], &hc);
+      do {
+        const double th = (s->t[k] - R->t) / R->h;
+        if (th >= 1.0)
+          put_state(s, k, R->y1[0], R->y1[2], R->y1[3], R->y1[4]);
         else
-          dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
-        if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
-      }
-      const int st = nS ? store(c, k, R->yo, R->So, err)
-                        : (store_out(c, k, R->yo) == PF_OK ? PF_OK : fail_msg(c, err));
-      if (st != PF_OK) {
-        *next = k;
-        return st;
-      }
-    } while (++k < s->n && s->t[k] <= tlim);
+          hermite_put(th, &hc, s, k);
+      } while (++k < s->n && s->t[k] <= tlim);
+    } else {
+      do {
+        const double th = (s->t[k] - R->t) / R->h;
+        if (th >= 1.0) {
+          memcpy(R->yo, R->y1, sizeof R->yo);
+          if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
+        } else {
+          if (tb == &BS32) /* the numbers of the hot path above: the state does not depend on nS */
+            for (int i = 0; i < NY; i++) R->yo[i] = hermite_comp(th, R->h, R->y[i], R->y1[i], R->K[0][i], R->K[3][i]);
+          else
+            dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
+          if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
+        }
+        const int st = store(c, k, R->yo, R->So, err);
+        if (st != PF_OK) {
+          *next = k;
+          return st;
+        }
+      } while (++k < s->n && s->t[k] <= tlim);
+    }
   }
   *next = k;
   /* one test for the common case: a sum of finite states is finite (they are far from
@@ -1074,9 +1143,9 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
   pf_sim *s = c->s;
   if (c->slide) {
     pf__slide_obs o;
-    /* the samples this step stored: the command was held at the limit (store() computed
-     * it from z_I, which is projected only now) */
-    for (size_t k = k0; k < k1; k++) s->tr.vref_V[k] = pf__slide_vref(c);
+    /* the samples this step stored: the command was held at the limit (outputs() would
+     * compute it from z_I, which is projected only now) */
+    for (size_t k = k0; k < k1; k++) s->held[k] = (signed char)c->slide;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, &o) != PF_OK) return fail_msg(c, err);
     s->st.slide_s += R->h;
     const double h0 = R->g0[2], h1 = R->g0[3];
@@ -1215,8 +1284,11 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   error_scales(m, s, atol, off, cap);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
+  if (ai) memset(s->held, 0, s->n);
   if ((st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err)) != PF_OK)
     return st;
+  outputs(&c);
+  if (ai && s->st.slides) outputs_held(&c);
   s->st.rhs_evals = c.nrhs;
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
