@@ -50,11 +50,11 @@ typedef struct pf_geo {
  * (the key: pf_params.muscle and .spring, compared whole, with a valid geometry). The
  * muscle force there is pf__muscle_at(Fmu0, dFmu, pg), the tendon tension
  * pf__tendon_clip(Fmu - Fs). */
-typedef struct pf_samp {
-  double kF, kW1;   /* the pf_geo values at the sample */
-  double Fmu0, dFmu; /* pf__muscle_terms at the sample's muscle length */
-  double Fs;        /* spring force k_m C_att + F_m0, N */
-  double l;         /* muscle length, m (the outputs check its domain) */
+typedef struct pf_samp { /* one column per quantity (the outputs take two samples at once) */
+  double *kF, *kW1;   /* the pf_geo values at the sample */
+  double *Fmu0, *dFmu; /* pf__muscle_terms at the sample's muscle length */
+  double *Fs;         /* spring force k_m C_att + F_m0, N */
+  double *l;          /* muscle length, m (the outputs check its domain) */
 } pf_samp;
 
 /* Per-segment time cubic (the hot path of the right-hand side): a1 and the cached
@@ -160,7 +160,8 @@ struct pf_sim {
   int tseg_valid;                   /* 0 after any change of the geometry cache */
   struct pf_input_params tseg_key;  /* its key */
   int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
-  pf_samp *samp;                    /* per-sample output cache */
+  pf_samp samp;                     /* per-sample output cache (columns in samp_buf) */
+  double *samp_buf;
   int samp_valid;                   /* 0 after any change of the geometry cache */
   size_t samp_bad;                  /* the first sample whose muscle length is outside (0, h), n if none */
   struct pf_muscle_params samp_km;  /* its key */
@@ -168,8 +169,8 @@ struct pf_sim {
   double *buf;                      /* trace storage; the columns that depend on the input
                                        and the parameters only (time, alpha1, l5, stroke,
                                        angles) are written when a cache is filled */
-  double *zI, *zD;                  /* z_I and z_D at the samples: the step loop stores the
-                                       state there (p1 and P_mu in their trace columns) and
+  struct { double *Pmu, *zI, *zD; } ys; /* P_mu, z_I and z_D at the samples: the step loop
+                                       stores the state there (p1 in its trace column) and
                                        the outputs are computed from it after the run */
   signed char *held;                /* per sample: the valve limit (-1, +1) the command was
                                        held at while sliding, else 0 (runs with Ki > 0) */

@@ -231,15 +231,14 @@ static inline v2d v2_min(v2d a, v2d b) {
 #endif
 }
 
-/* The state the outputs at sample k read (p1, P_mu, z_I, z_D; not q1): p1 and P_mu into
- * their trace columns (P_mu absolute until outputs() makes it gauge), z_I and z_D into
- * the workspace's zI, zD. */
+/* The state the outputs at sample k read (p1, P_mu, z_I, z_D; not q1): p1 into its trace
+ * column, the others into the workspace's ys. */
 static inline __attribute__((always_inline)) void put_state(pf_sim *s, size_t k, double p1, double Pmu,
                                                             double zI, double zD) {
   s->tr.p1_Pa[k] = p1;
-  s->tr.pmu_Pa[k] = Pmu;
-  s->zI[k] = zI;
-  s->zD[k] = zD;
+  s->ys.Pmu[k] = Pmu;
+  s->ys.zI[k] = zI;
+  s->ys.zD[k] = zD;
 }
 
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
@@ -518,15 +517,20 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->cc = malloc(n_max * sizeof(double));
     s->turn = malloc(n_max * sizeof(size_t));
     s->geo = malloc(n_max * sizeof(pf_geo));
-    s->samp = malloc(n_max * sizeof(pf_samp));
+    s->samp_buf = malloc(6 * n_max * sizeof(double));
+    if (s->samp_buf) {
+      double **cols[] = {&s->samp.kF, &s->samp.kW1, &s->samp.Fmu0, &s->samp.dFmu, &s->samp.Fs, &s->samp.l};
+      for (int c = 0; c < 6; c++) *cols[c] = s->samp_buf + (size_t)c * n_max;
+    }
     s->tseg = malloc(n_max * sizeof(pf_tseg));
     s->tseg_ok = malloc(n_max);
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
-    s->zI = malloc(2 * n_max * sizeof(double));
-    s->zD = s->zI ? s->zI + n_max : NULL;
+    s->ys.Pmu = malloc(3 * n_max * sizeof(double));
+    s->ys.zI = s->ys.Pmu ? s->ys.Pmu + n_max : NULL;
+    s->ys.zD = s->ys.Pmu ? s->ys.Pmu + 2 * n_max : NULL;
     s->held = malloc(n_max);
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->buf || !s->zI || !s->held) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp_buf || !s->tseg || !s->tseg_ok || !s->buf || !s->ys.Pmu || !s->held) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -543,7 +547,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->buf); free(s->zI); free(s->held); free(s->guard_F);
+  free(s->geo); free(s->samp_buf); free(s->tseg); free(s->tseg_ok); free(s->buf); free(s->ys.Pmu); free(s->held); free(s->guard_F);
   free(s);
 }
 
@@ -821,14 +825,14 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
   s->samp_bad = s->n;
   for (size_t i = 0; i < s->n; i++) {
     const pf_geo *g = &s->geo[i];
-    pf_samp *o = &s->samp[i];
+    pf_samp *o = &s->samp;
     chain_pt q;
-    o->kF = g->kF; o->kW1 = g->kW1;
+    o->kF[i] = g->kF; o->kW1[i] = g->kW1;
     if (chain_at(m, g->l5, &q)) {
-      o->Fmu0 = q.Fmu0; o->dFmu = q.dFmu; o->Fs = q.Fs;
+      o->Fmu0[i] = q.Fmu0; o->dFmu[i] = q.dFmu; o->Fs[i] = q.Fs;
     } else
-      o->Fmu0 = o->dFmu = o->Fs = NAN;
-    o->l = q.l;
+      o->Fmu0[i] = o->dFmu[i] = o->Fs[i] = NAN;
+    o->l[i] = q.l;
     if (s->samp_bad == s->n && !pf__muscle_in_domain(p, q.l)) s->samp_bad = i;
     s->tr.stroke_m[i] = q.C_att;
   }
@@ -840,7 +844,7 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
 /* The domain error of the first sample whose muscle length is outside (0, h). */
 static int samp_bad_err(ctx *c, pf_error *err) {
   const pf_sim *s = c->s;
-  domain_err(c, s->t[s->samp_bad], s->a1[s->samp_bad], s->samp[s->samp_bad].l);
+  domain_err(c, s->t[s->samp_bad], s->a1[s->samp_bad], s->samp.l[s->samp_bad]);
   return fail_msg(c, err);
 }
 
@@ -854,6 +858,56 @@ static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *e
   return PF_OK;
 }
 
+/* outputs() for samples 0 to 2 floor(n / 2) - 1, two at a time: alg_at's chain (the
+ * outputs' part) with a sample in each lane, the same operations in the same order (the
+ * clip of a slack tendon, the contact and the saturation as masks and maxpd/minpd with
+ * alg_at's NaN and signed-zero results; V_min < V_max). Returns the first sample not
+ * done. tests/model/test_simulate.c compares every sample with pf__plant_sample. */
+static size_t outputs_pairs(const ctx *c) {
+  pf_sim *s = c->s;
+  const pf_model *m = c->m;
+  const pf_params *p = &m->p;
+  pf__trace_w *tr = &s->tr;
+  const pf_samp *o = &s->samp;
+  const size_t n2 = s->n & ~(size_t)1;
+  const v2d zero = {0.0, 0.0};
+  const v2d patm = zero + p->environment.p_atm, mg = zero + m->mg, ac = zero + c->ac;
+  const v2d Kobj = zero + p->object.K_obj, iTf = zero + m->inv_Tf, Kp = zero + p->controller.Kp;
+  const v2d Ki = zero + p->controller.Ki, Kd = zero + p->controller.Kd;
+  const v2d Vmin = zero + p->valve.V_min, Vmax = zero + p->valve.V_max;
+  const v2i uni = (v2i){0, 0} - (p->linkage.tendon == PF_TENDON_UNILATERAL); /* all ones: slack clips */
+  const int replay = s->has_vref;
+  /* the columns in locals: the vector stores may alias anything, the workspace's pointers too */
+  const double *restrict Pmu = s->ys.Pmu, *restrict zI = s->ys.zI, *restrict zD = s->ys.zD;
+  const double *restrict Fmu0 = o->Fmu0, *restrict dFmu = o->dFmu, *restrict Fs = o->Fs;
+  const double *restrict kF = o->kF, *restrict kW1 = o->kW1, *restrict a1 = s->a1, *restrict vr = s->vref;
+  double *restrict oF = tr->F_N, *restrict oFref = tr->Fref_N, *restrict oe = tr->e_N;
+  double *restrict ov = tr->vref_V, *restrict opg = tr->pmu_Pa, *restrict oFmu = tr->Fmu_N;
+  double *restrict oFx = tr->Fx_N;
+  for (size_t k = 0; k < n2; k += 2) {
+    const v2d pg = v2_ld(Pmu + k) - patm;
+    const v2d Fmu = v2_ld(Fmu0 + k) + v2_ld(dFmu + k) * pg; /* pf__muscle_at */
+    const v2d Fx1 = Fmu - v2_ld(Fs + k);
+    const v2d Fx = (v2d)((v2i)Fx1 & ~((Fx1 < zero) & uni)); /* pf__tendon_clip */
+    const v2d F = v2_ld(kF + k) * Fx + mg * v2_ld(kW1 + k);
+    const v2d dac = v2_ld(a1 + k) - ac;
+    const v2d Fref = Kobj * (v2d)((v2i)dac & (dac > zero));
+    const v2d e = Fref - F;
+    const v2d de = (e - v2_ld(zD + k)) * iTf;
+    const v2d u = Kp * e + Ki * v2_ld(zI + k) + Kd * de;
+    const v2d vin = replay ? v2_ld(vr + k) : u;
+    const v2d vref = v2_max(Vmin, v2_min(Vmax, vin)); /* sat */
+    memcpy(oF + k, &F, sizeof F);
+    memcpy(oFref + k, &Fref, sizeof F);
+    memcpy(oe + k, &e, sizeof F);
+    memcpy(ov + k, &vref, sizeof F);
+    memcpy(opg + k, &pg, sizeof F);
+    memcpy(oFmu + k, &Fmu, sizeof F);
+    memcpy(oFx + k, &Fx, sizeof F);
+  }
+  return n2;
+}
+
 /* The trace columns that depend on the state, at every sample, from the state the run
  * stored (put_state) and the output cache: the same numbers as pf__plant_sample. One pass
  * after the run instead of a call per sample inside the step loop (where every output
@@ -862,12 +916,13 @@ static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *e
 static void outputs(const ctx *c) {
   pf_sim *s = c->s;
   pf__trace_w *tr = &s->tr;
+  const pf_samp *o = &s->samp;
   const size_t n = s->n;
-  for (size_t k = 0; k < n; k++) {
-    const pf_samp *o = &s->samp[k];
-    const double y[NY] = {tr->p1_Pa[k], 0.0, tr->pmu_Pa[k], s->zI[k], s->zD[k]};
+  size_t k = outputs_pairs(c);
+  for (; k < n; k++) {
+    const double y[NY] = {tr->p1_Pa[k], 0.0, s->ys.Pmu[k], s->ys.zI[k], s->ys.zD[k]};
     alg_pt A;
-    alg_at(c, s->a1[k], o->kF, o->kW1, o->Fmu0, o->dFmu, o->Fs, y, s->has_vref ? s->vref[k] : 0.0, &A);
+    alg_at(c, s->a1[k], o->kF[k], o->kW1[k], o->Fmu0[k], o->dFmu[k], o->Fs[k], y, s->has_vref ? s->vref[k] : 0.0, &A);
     tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
     tr->pmu_Pa[k] = A.pg;
     tr->Fmu_N[k] = A.Fmu; tr->Fx_N[k] = A.Fx;
@@ -966,27 +1021,34 @@ static void sens_stage(const rk_tab *tb, rk_run *R, int j) {
     }
 }
 
-/* Bogacki-Shampine 3(2) stages written out (the hot path: no coefficient loops). */
-static int bs32_stages(ctx *c, rk_run *R) {
+/* Bogacki-Shampine 3(2) stages written out (the hot path: no coefficient loops); sens: a
+ * constant at each call (with or without sensitivities), so that the version without
+ * carries no test of them. */
+static inline __attribute__((always_inline)) int bs32_stages_k(ctx *c, rk_run *R, const int sens) {
   const double h = R->h, t = R->t;
   const double *y = R->y, *K0 = R->K[0], *K1 = R->K[1], *K2 = R->K[2];
   double *yt = R->ytmp;
-  const int nS = R->nS;
+  const int nS = sens ? R->nS : 0;
   int st;
+#define BS32_EVAL(tt, yy, j, g) \
+  (sens ? eval(c, tt, yy, R->K[j], R->Stmp, R->KS + (j) * nS, g) : (int)pf__rhs(c, tt, yy, R->K[j], g))
   for (int i = 0; i < NY; i++) yt[i] = y[i] + h * (0.5 * K0[i]);
-  if (nS) sens_stage(&BS32, R, 1);
-  if ((st = eval(c, t + 0.5 * h, yt, R->K[1], R->Stmp, R->KS + nS, NULL)) != PF_OK) return st;
+  if (sens) sens_stage(&BS32, R, 1);
+  if ((st = BS32_EVAL(t + 0.5 * h, yt, 1, NULL)) != PF_OK) return st;
   for (int i = 0; i < NY; i++) yt[i] = y[i] + h * (0.75 * K1[i]);
-  if (nS) sens_stage(&BS32, R, 2);
-  if ((st = eval(c, t + 0.75 * h, yt, R->K[2], R->Stmp, R->KS + 2 * nS, NULL)) != PF_OK) return st;
+  if (sens) sens_stage(&BS32, R, 2);
+  if ((st = BS32_EVAL(t + 0.75 * h, yt, 2, NULL)) != PF_OK) return st;
   for (int i = 0; i < NY; i++)
     R->y1[i] = y[i] + h * ((2.0 / 9) * K0[i] + (1.0 / 3) * K1[i] + (4.0 / 9) * K2[i]);
-  if (nS) sens_stage(&BS32, R, 3);
+  if (sens) sens_stage(&BS32, R, 3);
   /* FSAL: the last stage is evaluated at y1 */
-  if ((st = eval(c, t + h, R->y1, R->K[3], R->Stmp, R->KS + 3 * nS, R->g1)) != PF_OK) return st;
-  if (nS) memcpy(R->S1, R->Stmp, sizeof(double) * (size_t)nS);
+  if ((st = BS32_EVAL(t + h, R->y1, 3, R->g1)) != PF_OK) return st;
+#undef BS32_EVAL
+  if (sens) memcpy(R->S1, R->Stmp, sizeof(double) * (size_t)nS);
   return PF_OK;
 }
+static int bs32_stages(ctx *c, rk_run *R) { return bs32_stages_k(c, R, 0); }
+static int bs32_stages_sens(ctx *c, rk_run *R) { return bs32_stages_k(c, R, 1); }
 
 /* The stages of one step of size h from (t, y) with any pair, in either mode (sliding:
  * eval_mode): y1 = y(t + h) into R, stage derivatives into K / KS. PF_OK or the status
@@ -1013,7 +1075,7 @@ static int rk_stages_any(ctx *c, rk_run *R) {
 
 /* rk_stages_any outside the sliding mode, with the 3(2) pair written out. */
 static int rk_stages(ctx *c, rk_run *R) {
-  return R->tb == &BS32 ? bs32_stages(c, R) : rk_stages_any(c, R);
+  return R->tb != &BS32 ? rk_stages_any(c, R) : R->nS ? bs32_stages_sens(c, R) : bs32_stages(c, R);
 }
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its
@@ -1066,13 +1128,14 @@ static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *
 }
 
 /* After an accepted step to t + h: the outputs at the samples it covers, then the step
- * becomes the new starting point. */
+ * becomes the new starting point. hot: a constant, 1 for Bogacki-Shampine without
+ * sensitivities (integrate). */
 static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, size_t *next,
-                                                           pf_error *err) {
+                                                           const int hot, pf_error *err) {
   pf_sim *s = c->s;
-  const rk_tab *tb = R->tb;
+  const rk_tab *tb = hot ? &BS32 : R->tb;
   const double tn = R->t + R->h, tlim = tn + 1e-12 * fabs(tn);
-  const int nS = R->nS;
+  const int nS = hot ? 0 : R->nS;
   size_t k = *next;
   if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
     if (s->samp_bad < s->n && s->t[s->samp_bad] <= tlim) {
@@ -1121,7 +1184,7 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
                          state_names[i]);
   R->t = (*next >= s->n) ? s->t[s->n - 1] : tn;
   memcpy(R->y, R->y1, sizeof R->y);
-  memcpy(R->K[0], R->K[tb->stages - 1], sizeof R->K[0]);
+  memcpy(R->K[0], R->K[hot ? 3 : tb->stages - 1], sizeof R->K[0]);
   memcpy(R->g0, R->g1, sizeof R->g0);
   if (nS) {
     memcpy(R->S, R->S1, sizeof(double) * (size_t)nS);
@@ -1173,11 +1236,12 @@ void pf__sim_set_slide_hook(pf_sim *s, pf__slide_fn fn, void *user) {
 
 /* The step loop of pf_simulate from the initial state in R to the last sample. ai: the
  * anti-windup switch exists (closed loop with an integral term), so that the command
- * may slide along a valve limit; a constant at each call, so that the loop without it
- * carries no trace of the sliding mode. */
+ * may slide along a valve limit; hot: Bogacki-Shampine without sensitivities (the
+ * common case); constants at each call, so that each loop carries only what it uses
+ * (without ai no trace of the sliding mode). */
 static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, const double *atol,
                                                            const double *off, const double *cap,
-                                                           const int ai, pf_error *err) {
+                                                           const int ai, const int hot, pf_error *err) {
   pf_sim *s = c->s;
   const pf_params *p = &c->m->p;
   const double rtol = p->solver.rtol;
@@ -1214,7 +1278,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
                        "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
                        R->t, R->h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R->t, NULL)),
                        R->y[2] - p->environment.p_atm);
-    if ((ai && c->slide ? rk_stages_any(c, R) : rk_stages(c, R)) != PF_OK) {
+    if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages(c, R) : rk_stages(c, R)) != PF_OK) {
       /* A stage left the model's domain: a shorter step may stay inside; if the failure
        * persists down to hmin the error is reported with its time and quantity. */
       if (R->h <= 4 * hmin) return fail_msg(c, err);
@@ -1223,7 +1287,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       rejected_last = 1;
       continue;
     }
-    const double en = R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
+    const double en = hot || R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
     if (en <= 1.0) {
       /* A kink inside the step: end the step just past it instead, so that only the
        * step's last stage (no weight in the solution) lies beyond it and the next step
@@ -1241,7 +1305,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       }
       const int near = ai && !c->slide ? near_valve_limit(R->g0, R->g1) : 0;
       const size_t k0 = next;
-      if ((st = rk_accept(c, R, &next, err)) != PF_OK) return st;
+      if ((st = rk_accept(c, R, &next, hot, err)) != PF_OK) return st;
       if (h_knot > 0.0 && next < s->n) R->t = s->t[next - 1]; /* exactly on the sample */
       if (ai && (c->slide || near) && next < s->n &&
           (st = slide_update(c, R, near, k0, next, atol[0], err)) != PF_OK)
@@ -1249,7 +1313,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       s->st.steps++;
       if (s->cancel && s->cancel(R->t, s->cancel_user))
         return pf_seterr(err, PF_ERR_CANCELLED, "t = %.6g s: cancelled by the caller", R->t);
-      double fac = en > 0 ? 0.9 * errfac(R->tb, en, expo) : 5.0;
+      double fac = en > 0 ? 0.9 * (hot ? inv_cbrt(en) : errfac(R->tb, en, expo)) : 5.0;
       if (fac > 5.0) fac = 5.0;
       if (rejected_last && fac > 1.0) fac = 1.0;
       R->h = min2(hmax, R->h * fac);
@@ -1258,7 +1322,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       kink_tries = 0;
       rejected_last = 0;
     } else {
-      double fac = 0.9 * errfac(R->tb, en, expo);
+      double fac = 0.9 * (hot ? inv_cbrt(en) : errfac(R->tb, en, expo));
       if (fac < 0.2) fac = 0.2;
       R->h *= fac;
       s->st.rejected++;
@@ -1285,7 +1349,9 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
   if (ai) memset(s->held, 0, s->n);
-  if ((st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err)) != PF_OK)
+  const int hot = R.tb == &BS32 && R.nS == 0;
+  if ((st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
+                : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err))) != PF_OK)
     return st;
   outputs(&c);
   if (ai && s->st.slides) outputs_held(&c);

@@ -4,11 +4,14 @@
  * (F at rtol 1e-6 within 1e-4 N of F at rtol 1e-11 on both reference inputs); the cached
  * Hermite kinematics agree with the closed form; open-loop replay of the controller's own
  * V_ref reproduces the closed loop; the right-hand side's time cubics are used on smooth
- * segments and not where a1(t) bends sharply, and agree with the closed form; two threads give bit-identical traces; failures name
+ * segments and not where a1(t) bends sharply, and agree with the closed form; the trace's
+ * outputs (computed after the run, two samples at a time) are bit for bit those of the
+ * plant's outputs at each sample's state; two threads give bit-identical traces; failures name
  * the time and the quantity (unassemblable a1, muscle length, step budget).
  */
 #include "pf_model.h"
-#include "sim_internal.h" /* test hooks: pf_sim_set_exact_kinematics, pf__sim_rhs, pf_sim.tseg_ok */
+#include "plant_rhs.h" /* test hooks: pf_sim_set_exact_kinematics, pf__sim_rhs, pf_sim.tseg_ok,
+                         pf__plant_sample and the state the run stored at the samples */
 #include "pf_math.h"
 #include "../pf_test.h"
 
@@ -221,6 +224,66 @@ static void test_volume_change_and_tendon(const pf_params *base) {
   CHECK(fmin_ < fmin_u - 1.0);
 }
 
+/* Every output of the trace is bit for bit pf__plant_sample's at the state the run stored
+ * at that sample (outputs() takes two samples at a time, in vector lanes, and the last
+ * one of an odd count alone); while sliding, V_ref is the valve limit. The cases take
+ * every branch of the outputs: slack and taut tendon, contact and none, both valve
+ * limits, replay, sliding, a bilateral tendon, an odd and an even number of samples.
+ * Adds the branch counts (slack, contact, below V_min, above V_max, held) into cnt and
+ * returns the number of samples with an output that differs. */
+static long outputs_match(const pf_params *p, size_t n, const double *a1, const double *vref, long cnt[5]) {
+  pf_error err;
+  pf_model *m = pf_model_create(p, &err);
+  pf_sim *s = pf_sim_create(n, &err);
+  CHECK(m && s && pf_sim_set_input(s, n, T, a1, vref, &err) == PF_OK);
+  CHECK(pf_simulate(m, s, &err) == PF_OK);
+  const pf_trace *tr = pf_sim_trace(s);
+  ctx c = {m, s, isnan(p->object.alpha_contact) ? a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
+  long bad = 0;
+  for (size_t k = 0; k < n; k++) {
+    const double y[NY] = {tr->p1_Pa[k], 0.0, s->ys.Pmu[k], s->ys.zI[k], s->ys.zD[k]};
+    lin L;
+    if (pf__plant_sample(&c, k, y, &L) != PF_OK) {
+      bad++;
+      continue;
+    }
+    const double v = s->held[k] ? (s->held[k] < 0 ? p->valve.V_min : p->valve.V_max) : L.vref;
+    const double want[7] = {L.F, L.Fref, L.e, v, L.pg, L.Fmu, L.Fx};
+    const double got[7] = {tr->F_N[k], tr->Fref_N[k], tr->e_N[k], tr->vref_V[k], tr->pmu_Pa[k], tr->Fmu_N[k], tr->Fx_N[k]};
+    bad += memcmp(want, got, sizeof want) != 0;
+    cnt[0] += !L.taut;
+    cnt[1] += L.contact;
+    cnt[2] += L.usat < 0;
+    cnt[3] += L.usat > 0;
+    cnt[4] += s->held[k] != 0 && p->controller.Ki > 0.0;
+  }
+  pf_sim_destroy(s);
+  pf_model_destroy(m);
+  return bad;
+}
+
+static void test_outputs(const pf_params *base) {
+  long cnt[5] = {0}, bad = 0;
+  pf_params q = *base;
+  bad += outputs_match(&q, N, A_FREE, NULL, cnt);     /* slack tendon, contact */
+  bad += outputs_match(&q, N - 1, A_STEPS, NULL, cnt); /* even count */
+  q.controller.Kp = 4.0;                               /* both valve limits */
+  bad += outputs_match(&q, N, A_STEPS, NULL, cnt);
+  static double v[N];
+  for (int i = 0; i < N; i++) v[i] = 12.0 * sin(0.01 * i) - 1.0; /* replay beyond both limits */
+  q = *base;
+  bad += outputs_match(&q, N, A_STEPS, v, cnt);
+  q.controller.Ki = 20.0; /* slides along V_min (test_slide) */
+  bad += outputs_match(&q, N, A_STEPS, NULL, cnt);
+  q = *base;
+  q.linkage.tendon = PF_TENDON_BILATERAL; /* pushes: F_x < 0 is not clipped */
+  bad += outputs_match(&q, N, A_FREE, NULL, cnt);
+  printf("outputs vs pf__plant_sample: %ld samples differ; %ld slack, %ld in contact, %ld below "
+         "V_min, %ld above V_max, %ld held while sliding\n", bad, cnt[0], cnt[1], cnt[2], cnt[3], cnt[4]);
+  CHECK(bad == 0);
+  for (int i = 0; i < 5; i++) CHECK(cnt[i] > 0);
+}
+
 /* thread safety: two threads on one model give bit-identical traces */
 static void test_threads(const pf_params *base) {
   const pf_params p = *base;
@@ -291,6 +354,7 @@ int main(void) {
   test_hermite_and_replay(&p);
   test_time_cubic(&p);
   test_volume_change_and_tendon(&p);
+  test_outputs(&p);
   test_threads(&p);
   test_failures(&p);
   test_outside_range(&p);
