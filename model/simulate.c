@@ -1350,12 +1350,12 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
   if (ai) memset(s->held, 0, s->n);
   const int hot = R.tb == &BS32 && R.nS == 0;
-  if ((st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
-                : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err))) != PF_OK)
-    return st;
+  st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
+           : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err));
+  s->st.rhs_evals = c.nrhs; /* also of a failed run: the accuracy guard counts its reruns' cost */
+  if (st != PF_OK) return st;
   outputs(&c);
   if (ai && s->st.slides) outputs_held(&c);
-  s->st.rhs_evals = c.nrhs;
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
   return PF_OK;
