@@ -315,6 +315,11 @@ static int near_valve_limit(const double *g0, const double *g1) {
   return fabs(g1[2]) <= fabs(g1[2] - g0[2]) || fabs(g1[3]) <= fabs(g1[3] - g0[3]);
 }
 
+/* The smallest step at time t: about 45 ulp of t; a step across the anti-windup switch
+ * (z_I's rate jumps there) must be shorter than atol_zI / |e|, a few 1e-13 s at
+ * rtol = atol = 1e-10. */
+static inline double hmin_at(double t) { return 1e-14 * max2(1.0, fabs(t)); }
+
 /* en^(-1/3) for en in (0, 1e10]: a bit-level first guess (within 4 %) refined by two
  * Newton steps (relative error below 2e-5; the step factor needs a few digits, and cbrt
  * costs ~70 instructions a call). */
@@ -1249,21 +1254,23 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
    * sample: steps end on the samples instead of straddling them. */
   const int knots = s->has_vref || p->input.interp == PF_INTERP_LINEAR;
   size_t kt = 0; /* the next turn of the input (pf_sim.turn) */
+  const double tend_tol = 1e-12 * fabs(tend);
+  const double hmin_run = max2(hmin_at(s->t[0]), hmin_at(tend)); /* the largest hmin_at of the run */
+  /* every pass of the loop counts one of steps, rejected, kinks: attempts is their sum */
+  long attempts = s->st.steps + s->st.rejected + s->st.kinks;
   while (next < s->n) {
-    if (s->st.steps + s->st.rejected + s->st.kinks >= max_steps)
+    if (attempts++ >= max_steps)
       return pf_seterr(err, PF_ERR_INTEGRATOR, "t = %.6g s: step budget solver.max_steps = %ld exhausted",
                        R->t, max_steps);
-    if (R->t + R->h > tend || tend - (R->t + R->h) < 1e-12 * fabs(tend)) R->h = tend - R->t;
+    if (R->t + R->h > tend || tend - (R->t + R->h) < tend_tol) R->h = tend - R->t;
     double h_knot = 0.0; /* the step planned before it was cut at a sample (0: not cut) */
     const double t_cut = knots ? s->t[next] : next_turn(s, R->t, &kt);
     if (R->t + R->h > t_cut) {
       h_knot = R->h;
       R->h = t_cut - R->t;
     }
-    /* the smallest step: about 45 ulp of t; a step across the anti-windup switch (z_I's rate
-     * jumps there) must be shorter than atol_zI / |e|, a few 1e-13 s at rtol = atol = 1e-10 */
-    const double hmin = 1e-14 * max2(1.0, fabs(R->t));
-    if (R->h < hmin)
+    /* the smallest step (hmin_at; hmin_run bounds it over the run, one test in the common case) */
+    if (R->h < hmin_run && R->h < hmin_at(R->t))
       return pf_seterr(err, PF_ERR_INTEGRATOR,
                        "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.4f deg, "
                        "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
@@ -1272,7 +1279,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
     if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages(c, R) : rk_stages(c, R)) != PF_OK) {
       /* A stage left the model's domain: a shorter step may stay inside; if the failure
        * persists down to hmin the error is reported with its time and quantity. */
-      if (R->h <= 4 * hmin) return fail_msg(c, err);
+      if (R->h <= 4 * hmin_at(R->t)) return fail_msg(c, err);
       R->h *= 0.25;
       s->st.rejected++;
       rejected_last = 1;
@@ -1285,7 +1292,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
        * starts on the new branch. The secant estimate is refined by the retries. */
       const double th = kink_fraction(R->g0, R->g1);
       if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-        const double eps = max2(PF_KINK_EPS * R->h, hmin);
+        const double eps = max2(PF_KINK_EPS * R->h, hmin_at(R->t));
         const double hk = th * R->h + eps;
         if (hk < R->h - eps) {
           if (kink_tries++ == 0) h_plan = R->h;
