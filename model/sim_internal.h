@@ -173,7 +173,7 @@ struct pf_sim {
                                        stores the state there (p1 in its trace column) and
                                        the outputs are computed from it after the run */
   signed char *held;                /* per sample: the valve limit (-1, +1) the command was
-                                       held at while sliding, else 0 (runs with Ki > 0) */
+                                       held at while sliding, else 0 */
   union {
     pf__trace_w tr; /* the simulation writes through this view */
     pf_trace pub;   /* and pf_sim_trace hands out this read-only one */
