@@ -174,6 +174,7 @@ struct pf_sim {
                                        the outputs are computed from it after the run */
   signed char *held;                /* per sample: the valve limit (-1, +1) the command was
                                        held at while sliding, else 0 */
+  int held_dirty;                   /* 1: some held[k] is not 0 (cleared by the next run) */
   union {
     pf__trace_w tr; /* the simulation writes through this view */
     pf_trace pub;   /* and pf_sim_trace hands out this read-only one */

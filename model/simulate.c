@@ -524,7 +524,7 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->ys.Pmu = malloc(3 * n_max * sizeof(double));
     s->ys.zI = s->ys.Pmu ? s->ys.Pmu + n_max : NULL;
     s->ys.zD = s->ys.Pmu ? s->ys.Pmu + 2 * n_max : NULL;
-    s->held = malloc(n_max);
+    s->held = calloc(n_max, 1);
   }
   if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp_buf || !s->tseg || !s->tseg_ok || !s->buf || !s->ys.Pmu || !s->held) {
     pf_sim_destroy(s);
@@ -956,6 +956,10 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   memset(&s->st, 0, sizeof s->st);
   s->st.first_outside_t = NAN;
   s->st.outside_a1 = NAN;
+  if (s->held_dirty) { /* a previous run slid: its marks go (calloc'ed, kept clear otherwise) */
+    memset(s->held, 0, s->nmax);
+    s->held_dirty = 0;
+  }
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
   fill_samp(m, s);
@@ -1205,6 +1209,7 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
     /* the samples this step stored: the command was held at the limit (outputs() would
      * compute it from z_I, which is projected only now) */
     for (size_t k = k0; k < k1; k++) s->held[k] = (signed char)c->slide;
+    s->held_dirty = 1;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, &o) != PF_OK) return fail_msg(c, err);
     s->st.slide_s += R->h;
     const double h0 = R->g0[2], h1 = R->g0[3];
@@ -1346,7 +1351,6 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   error_scales(m, s, atol, off, cap);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
-  memset(s->held, 0, s->n); /* read by outputs_held and the tests: defined in every run */
   const int hot = R.tb == &BS32 && R.nS == 0;
   st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
            : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err));
