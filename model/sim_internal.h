@@ -48,13 +48,13 @@ typedef struct pf_geo {
 /* Per-sample output cache: what the outputs at input sample k need besides the state,
  * functions of the cached geometry (pf_geo) and of the muscle and spring parameters alone
  * (the key: pf_params.muscle and .spring, compared whole, with a valid geometry). The
- * muscle force there is pf__muscle_at(Fmu0, dFmu, pg), the tendon tension
- * pf__tendon_clip(Fmu - Fs). */
-typedef struct pf_samp {
-  double kF, kW1;   /* the pf_geo values at the sample */
-  double Fmu0, dFmu; /* pf__muscle_terms at the sample's muscle length */
-  double Fs;        /* spring force k_m C_att + F_m0, N */
-  double l;         /* muscle length, m (the outputs check its domain) */
+ * muscle force there is pf__muscle_at(Fmu0, dFmu, pg), the tendon tension before the
+ * clip A0 + dFmu pg (alg_at). */
+typedef struct pf_samp { /* one column per quantity (the outputs take two samples at once) */
+  double *kF, *kW1;    /* the pf_geo values at the sample */
+  double *Fmu0, *dFmu; /* pf__muscle_terms at the sample's muscle length */
+  double *A0;          /* tension at zero gauge pressure Fmu0 - spring force, N (chain_pt) */
+  double *l;           /* muscle length, m (the outputs check its domain) */
 } pf_samp;
 
 /* Per-segment time cubic (the hot path of the right-hand side): on input segment
@@ -176,7 +176,8 @@ struct pf_sim {
   int rhs_fl;                       /* this run's specialisation of the right-hand side
                                        (plant_rhs.h rhs_flags, set with the cubics) */
   int tseg_use;                     /* this run's right-hand side uses them (sim_prepare) */
-  pf_samp *samp;                    /* per-sample output cache */
+  pf_samp samp;                     /* per-sample output cache (columns in samp_buf) */
+  double *samp_buf;
   int samp_valid;                   /* 0 after any change of the geometry cache */
   size_t samp_bad;                  /* the first sample whose muscle length is outside (0, h), n if none */
   struct pf_muscle_params samp_km;  /* its key */
@@ -184,6 +185,12 @@ struct pf_sim {
   double *buf;                      /* trace storage; the columns that depend on the input
                                        and the parameters only (time, alpha1, l5, stroke,
                                        angles) are written when a cache is filled */
+  struct { double *Pmu, *zI, *zD; } ys; /* P_mu, z_I and z_D at the samples: the step loop
+                                       stores the state there (p1 in its trace column) and
+                                       the outputs are computed from it after the run */
+  signed char *held;                /* per sample: the valve limit (-1, +1) the command was
+                                       held at while sliding, else 0 */
+  int held_dirty;                   /* 1: some held[k] is not 0 (cleared by the next run) */
   union {
     pf__trace_w tr; /* the simulation writes through this view */
     pf_trace pub;   /* and pf_sim_trace hands out this read-only one */
