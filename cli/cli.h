@@ -178,14 +178,23 @@ int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int
 /* Flags of cli_parse_double and cli_parse_numbers: the bound itself is excluded; (lists
  * only) each pair of numbers ascending. */
 enum { CLI_OPEN_LO = 1, CLI_OPEN_HI = 2, CLI_ASCENDING_PAIRS = 4 };
-/* Whole number in [lo, hi] (decimal, no trailing text, no overflow) into *out. Returns
- * CLI_OK or prints "OPT 'TEXT': expected a whole number from LO to HI" and returns
- * CLI_USAGE. opt names the option in messages ("--starts"). */
+/* Whole number in [lo, hi] (decimal with an optional sign; no blank before or after it,
+ * no other text, no overflow) into *out. Returns CLI_OK or prints "OPT 'TEXT': expected a
+ * whole number from LO to HI" and returns CLI_USAGE. opt names the option in messages
+ * ("--starts"). Every whole-number option goes through this reader. */
 int cli_parse_long(const cli_ctx *c, const char *opt, const char *text, long lo, long hi, long *out);
+/* 1 if text (may be NULL) starts or ends with a blank (space, tab, newline): refused in
+ * every number of an option value. */
+int cli_edge_space(const char *text);
 /* As cli_parse_long, into an int (the range must fit an int). */
 int cli_parse_int(const cli_ctx *c, const char *opt, const char *text, int lo, int hi, int *out);
+/* --seed S of every subcommand: a whole number 0..CLI_SEED_MAX (as cli_parse_long; "-1"
+ * is refused, never wrapped to a huge seed) into *out. */
+#define CLI_SEED_MAX 4294967295LL
+int cli_parse_seed(const cli_ctx *c, const char *opt, const char *text, unsigned long *out);
 /* Finite number in [lo, hi] (bounds excluded per flags; +-HUGE_VAL = unbounded), no
- * NaN/Inf/overflow/trailing text, else CLI_USAGE with the option and range named. */
+ * NaN/Inf/overflow, no blank before or after it, no other text, else CLI_USAGE with the
+ * option and range named. */
 int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double lo, double hi,
                      int flags, double *out);
 /* --threads T of every subcommand: worker threads, 0 = all cores, the default of every
@@ -234,6 +243,18 @@ const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, co
  * (rc, CLI_FAIL if the commit failed, 128+signal if interrupted). os == c->outer: only
  * the exit code (the owner of the set ends it). */
 int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc);
+
+/* The failure err of writing the output `path` (option opt, e.g. "--output"; path may be
+ * NULL for a message that names its file itself) into its stage: the message names every
+ * output as the user gave it, never a temp file or staging directory (pf_outset_unstage;
+ * os may be NULL), and the output once: "OPT MSG" when MSG starts with the output's name
+ * (or a file in it), else "OPT PATH: MSG". Returns CLI_FAIL. */
+int cli_output_error(const cli_ctx *c, const pf_outset *os, const char *opt, const char *path,
+                     const pf_error *err);
+/* "wrote DIR/NAME" (tidied: "rep//" and "report.md" give "rep/report.md"; name NULL: "wrote
+ * DIR") as cli_info, and with a second file "wrote DIR/NAME and DIR/NAME2" (name2 may be
+ * NULL). */
+void cli_wrote(const cli_ctx *c, const char *dir, const char *name, const char *name2);
 
 /* Subcommands (cli/cmd_*.c). Each parses its own options and has --help. outer: NULL
  * (main), or the demo's output set that the subcommand's outputs join (cli_init). */

@@ -4,7 +4,9 @@
  */
 #include "cli.h"
 #include "pf_clock.h"
+#include "pf_file.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
 #include <limits.h>
@@ -260,14 +262,36 @@ int cli_exists(const char *path) {
 
 /* ---------------------------------------------------------------- strict option values */
 
-int cli_parse_long(const cli_ctx *c, const char *opt, const char *text, long lo, long hi, long *out) {
+/* A blank at either end of an option's value: strtol and strtod skip leading blanks, so
+ * "--seed ' 5'" would be taken as 5 (a quoting slip in a script, seen as another value). */
+int cli_edge_space(const char *text) {
+  const size_t n = text ? strlen(text) : 0;
+  return n && (isspace((unsigned char)text[0]) || isspace((unsigned char)text[n - 1]));
+}
+
+
+/* The one reader of whole numbers in option values: decimal digits with an optional sign,
+ * nothing before or after, no overflow, in [lo, hi]. 1 if it is one. */
+static int whole_number(const char *text, long long lo, long long hi, long long *out) {
+  if (!text || !text[0] || cli_edge_space(text)) return 0;
   char *end = NULL;
   errno = 0;
-  const long v = text ? strtol(text, &end, 10) : 0;
-  if (!text || end == text || *end || errno == ERANGE || v < lo || v > hi)
-    return cli_usage_error(c, "%s '%s': expected a whole number from %ld to %ld", opt,
-                           text ? text : "", lo, hi);
+  const long long v = strtoll(text, &end, 10);
+  if (end == text || *end || errno == ERANGE || v < lo || v > hi) return 0;
   *out = v;
+  return 1;
+}
+
+/* "OPT 'TEXT': expected a whole number from LO to HI" (with why a blank is refused). */
+static int whole_number_error(const cli_ctx *c, const char *opt, const char *text, long long lo, long long hi) {
+  return cli_usage_error(c, "%s '%s': expected a whole number from %lld to %lld%s", opt, text ? text : "", lo,
+                         hi, cli_edge_space(text) ? " (without spaces around it)" : "");
+}
+
+int cli_parse_long(const cli_ctx *c, const char *opt, const char *text, long lo, long hi, long *out) {
+  long long v = 0;
+  if (!whole_number(text, lo, hi, &v)) return whole_number_error(c, opt, text, lo, hi);
+  *out = (long)v;
   return CLI_OK;
 }
 
@@ -275,6 +299,13 @@ int cli_parse_int(const cli_ctx *c, const char *opt, const char *text, int lo, i
   long v = 0;
   if (cli_parse_long(c, opt, text, lo, hi, &v) != CLI_OK) return CLI_USAGE;
   *out = (int)v;
+  return CLI_OK;
+}
+
+int cli_parse_seed(const cli_ctx *c, const char *opt, const char *text, unsigned long *out) {
+  long long v = 0;
+  if (!whole_number(text, 0, CLI_SEED_MAX, &v)) return whole_number_error(c, opt, text, 0, CLI_SEED_MAX);
+  *out = (unsigned long)v;
   return CLI_OK;
 }
 
@@ -300,11 +331,14 @@ static int in_range(double v, double lo, double hi, int flags) {
   return 1;
 }
 
+/* The one reader of numbers in option values (also each field of a list): the whole text
+ * is a finite decimal number, no blank before or after it, no overflow. */
 static int strict_double(const char *text, double *v) {
   char *end = NULL;
   errno = 0;
-  *v = text ? pf_strtod_decimal(text, &end) : NAN;
-  return text && end != text && !*end && errno != ERANGE && isfinite(*v);
+  if (!text || cli_edge_space(text)) return 0;
+  *v = pf_strtod_decimal(text, &end);
+  return end != text && !*end && errno != ERANGE && isfinite(*v);
 }
 
 int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double lo, double hi,
@@ -313,7 +347,8 @@ int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double
   if (!strict_double(text, &v) || !in_range(v, lo, hi, flags)) {
     char r[80];
     range_text(lo, hi, flags, r, sizeof r);
-    return cli_usage_error(c, "%s '%s': expected a finite number in %s", opt, text ? text : "", r);
+    return cli_usage_error(c, "%s '%s': expected a finite number in %s%s", opt, text ? text : "", r,
+                           cli_edge_space(text) ? " (without spaces around it)" : "");
   }
   *out = v;
   return CLI_OK;
@@ -340,7 +375,10 @@ int cli_parse_numbers(const cli_ctx *c, const char *opt, const char *text, char 
   if (ok) return CLI_OK;
   char r[80];
   range_text(lo, hi, flags, r, sizeof r);
-  return cli_usage_error(c, "%s '%s': expected %s, finite numbers in %s", opt, text ? text : "", form, r);
+  int blank = 0;
+  for (const char *q = text; q && *q && !blank; q++) blank = isspace((unsigned char)*q);
+  return cli_usage_error(c, "%s '%s': expected %s, finite numbers in %s%s", opt, text ? text : "", form, r,
+                         blank ? " (without spaces)" : "");
 }
 
 void cli_warn_vref_range(const cli_ctx *c, const char *path, const pf_run_data *run, const pf_params *p) {
@@ -522,4 +560,28 @@ int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc) {
   }
   pf_outset_destroy(os);
   return cli_exit_code(rc);
+}
+
+int cli_output_error(const cli_ctx *c, const pf_outset *os, const char *opt, const char *path,
+                     const pf_error *err) {
+  char msg[PF_ERRMSG_LEN + 256];
+  snprintf(msg, sizeof msg, "%s", err && err->msg[0] ? err->msg : "cannot write");
+  pf_outset_unstage(os, msg, sizeof msg);
+  if (!path) return cli_error(c, "%s%s%s", opt ? opt : "", opt ? " " : "", msg);
+  char *name = pf_path_join("", path); /* tidied copy */
+  const size_t ln = name ? strlen(name) : 0;
+  /* "x: cannot write: ..." or "rep/report.md: ..." already names the output */
+  const int named = ln && strncmp(msg, name, ln) == 0 && (msg[ln] == ':' || (msg[ln] == '/' && strcmp(name, "/")));
+  free(name);
+  if (named) return cli_error(c, "%s %s", opt, msg);
+  return cli_error(c, "%s %s: %s", opt, path, msg);
+}
+
+void cli_wrote(const cli_ctx *c, const char *dir, const char *name, const char *name2) {
+  char *a = name ? pf_path_join(dir, name) : pf_path_join("", dir);
+  char *b = name2 ? pf_path_join(dir, name2) : NULL;
+  if (b) cli_info(c, "wrote %s and %s", a ? a : dir, b);
+  else cli_info(c, "wrote %s", a ? a : dir);
+  free(a);
+  free(b);
 }

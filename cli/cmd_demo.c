@@ -51,7 +51,8 @@ typedef struct part { const char *name, *dir; int rc; } part;
  * --data is used whole, never cut) and freed together at the end. */
 typedef struct demo_paths { char *p[40]; int n, nomem; } demo_paths;
 static char *dpath(demo_paths *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* NULL (and d->nomem) when out of memory; the caller checks d->nomem before use. */
+/* NULL (and d->nomem) when out of memory; the caller checks d->nomem before use. The path is
+ * tidied (pf_path_tidy: "--out out/" gives "out/identify", not "out//identify"). */
 static char *dpath(demo_paths *d, const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
@@ -59,7 +60,7 @@ static char *dpath(demo_paths *d, const char *fmt, ...) {
   if (d->n >= (int)(sizeof d->p / sizeof d->p[0]) || vasprintf(&s, fmt, ap) < 0) s = NULL;
   va_end(ap);
   if (!s) d->nomem = 1;
-  else d->p[d->n++] = s;
+  else d->p[d->n++] = pf_path_tidy(s);
   return s;
 }
 static void dpaths_free(demo_paths *d) {
@@ -156,7 +157,7 @@ static int demo_sensitivity(const cli_ctx *c, pf_outset *os, const char *dir, co
   if (cli_read_run(c, input, NULL, NULL, &p, &o, &run) != CLI_OK) return CLI_FAIL;
   int rc = CLI_OK;
   pf_report *r = pf_report_create(stage, "Sensitivity of force tracking (demo)", &err);
-  if (!r) rc = cli_error(c, "%s", err.msg);
+  if (!r) rc = cli_output_error(c, os, "--out", dir, &err);
   if (r) {
     pf_report_para(r, "Default study of `pamfinger demo` on `%s` with the paper's parameters: "
                       "local sensitivities of every tracking metric to the controller gains and "
@@ -166,7 +167,7 @@ static int demo_sensitivity(const cli_ctx *c, pf_outset *os, const char *dir, co
                    input, grid_n, grid_n);
     rc = cli_sensitivity_demo(c, r, 2, &p, &run, input, grid_n);
     if (rc == CLI_OK) {
-      if (pf_report_close(r, &err) != PF_OK) rc = cli_error(c, "%s", err.msg);
+      if (pf_report_close(r, &err) != PF_OK) rc = cli_output_error(c, os, "--out", dir, &err);
     } else {
       pf_report_abort(r);
     }
@@ -280,6 +281,12 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   demo_run d;
   memset(&d, 0, sizeof d);
   d.c = &c;
+  out = dpath(&d.dp, "%s", out); /* tidied, for every path and message below */
+  data = dpath(&d.dp, "%s", data);
+  if (d.dp.nomem) {
+    dpaths_free(&d.dp);
+    return cli_error(&c, "out of memory");
+  }
   char *in_free = dpath(&d.dp, "%s/paper_free_motion.csv", data);
   char *in_steps = dpath(&d.dp, "%s/steps.csv", data);
   char *table1 = dpath(&d.dp, "%s/table1.ini", data);
@@ -303,7 +310,7 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
   if (rc == CLI_OK && !d.failed && !cli_interrupted()) {
     index_ctx ic = {data, d.parts, d.np, quick};
     pf_error err;
-    if (pf_write_atomic(idx_st, write_index, &ic, &err) != PF_OK) rc = cli_error(&c, "%s", err.msg);
+    if (pf_write_atomic(idx_st, write_index, &ic, &err) != PF_OK) rc = cli_output_error(&c, d.os, "--out", idx, &err);
   }
   for (int i = 0; i < d.np; i++)
     if (!c.quiet) fprintf(stderr, "pamfinger demo: %-45s %s\n", d.parts[i].name, d.parts[i].rc ? "FAILED" : "ok");

@@ -119,8 +119,9 @@ static int parse_qty(const cli_ctx *c, const char *opt, const char *text, const 
                      double lo, double hi, double *v) {
   char *end;
   const double x = pf_strtod_decimal(text, &end);
-  if (end == text || !isfinite(x))
-    return cli_usage_error(c, "%s '%s': expected a number with a unit (%s)", opt, text, u[0].name);
+  if (end == text || !isfinite(x) || cli_edge_space(text))
+    return cli_usage_error(c, "%s '%s': expected a number with a unit (%s)%s", opt, text, u[0].name,
+                           cli_edge_space(text) ? ", without spaces around them" : "");
   while (*end == ' ') end++;
   double sc = u[0].scale;
   if (*end) {
@@ -266,10 +267,7 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
     case 'W': if (cli_once(c, &a->rcov, opts, ch)) return CLI_USAGE; break;
     case 't': if (cli_once(c, &a->truth, opts, ch)) return CLI_USAGE; break;
     case 'g': if (parse_sigma(c, optarg, &a->o.noise)) return CLI_USAGE; break;
-    case 'S': /* as every --seed (strtoul would wrap "-1" and saturate an overflow silently) */
-      if (cli_parse_long(c, "--seed", optarg, 0, 2147483647L, &iv)) return CLI_USAGE;
-      a->o.seed = (unsigned long)iv;
-      break;
+    case 'S': if (cli_parse_seed(c, "--seed", optarg, &a->o.seed)) return CLI_USAGE; break;
     case 'j': if (cli_parse_threads(c, optarg, &a->o.nthreads)) return CLI_USAGE; break;
     case 'M': if (cli_parse_columns(c, optarg, &a->columns)) return CLI_USAGE; break;
     case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
@@ -428,13 +426,14 @@ static pf_outset *begin_outputs(const cli_ctx *c, const dargs *a, stages *sg) {
   return os;
 }
 
-static int write_outputs(const cli_ctx *c, const dargs *a, const stages *sg, const pf_design_report_input *in) {
+static int write_outputs(const cli_ctx *c, const pf_outset *os, const dargs *a, const stages *sg,
+                         const pf_design_report_input *in) {
   pf_error err;
-  if (pf_design_write_experiment(sg->out, in, &err) != PF_OK) return cli_error(c, "--out %s: %s", a->out, err.msg);
+  if (pf_design_write_experiment(sg->out, in, &err) != PF_OK) return cli_output_error(c, os, "--out", a->out, &err);
   if (a->sum && pf_design_write_summary(sg->sum, in, &err) != PF_OK)
-    return cli_error(c, "--summary %s: %s", a->sum, err.msg);
+    return cli_output_error(c, os, "--summary", a->sum, &err);
   if (a->rep && pf_design_write_report(sg->rep, in, &err) != PF_OK)
-    return cli_error(c, "--report %s: %s", a->rep, err.msg);
+    return cli_output_error(c, os, "--report", a->rep, &err);
   return CLI_OK;
 }
 
@@ -515,15 +514,15 @@ int cmd_design(int argc, char **argv, pf_outset *outer) {
     for (int i = 0; i < argc && l < sizeof cmdline; i++)
       l += (size_t)snprintf(cmdline + l, sizeof cmdline - l, " %s", argv[i]);
     pf_design_report_input in = {cmdline, &a.o, res, rows, nrows, a.verify ? ver : NULL, a.out};
-    rc = write_outputs(&c, &a, &sg, &in);
+    rc = write_outputs(&c, os, &a, &sg, &in);
   }
   pf_design_result_free(res);
   free(wk);
   rc = cli_outputs_end(&c, os, rc);
   if (rc == CLI_OK) {
-    cli_info(&c, "wrote %s", a.out);
-    if (a.sum) cli_info(&c, "wrote %s", a.sum);
-    if (a.rep) cli_info(&c, "wrote %s/report.md", a.rep);
+    cli_wrote(&c, a.out, NULL, NULL);
+    if (a.sum) cli_wrote(&c, a.sum, NULL, NULL);
+    if (a.rep) cli_wrote(&c, a.rep, "report.md", NULL);
   }
   /* a design that misses its correlation cap does not do its job: the closest input is
    * kept (as synthesize keeps its least violating design), but the exit status says so */

@@ -114,19 +114,15 @@ static int starts_cb(int done, int nstarts, void *user) {
 }
 
 static int parse_sigma(const cli_ctx *c, const char *arg, pf_id_options *o) {
-  char buf[512];
-  snprintf(buf, sizeof buf, "%s", arg);
-  char *items[8];
-  const int n = cli_split(buf, ',', items, 8);
+  char buf[512], *keys[8], *vals[8];
+  const int n = cli_split_kv(c, "--sigma", arg, buf, sizeof buf, keys, vals, 8);
+  if (n < 0) return CLI_USAGE;
   for (int i = 0; i < n; i++) {
-    char *eq = strchr(items[i], '=');
-    if (!eq) return cli_usage_error(c, "--sigma '%s': expected name=value, e.g. force_N=0.05", items[i]);
-    *eq = '\0';
-    const char *k = items[i], *v = eq + 1;
-    char *end;
-    double x = strcmp(v, "off") == 0 ? 0.0 : pf_strtod_decimal(v, &end);
-    if (strcmp(v, "off") != 0 && (end == v || *end || !isfinite(x) || x < 0))
-      return cli_usage_error(c, "--sigma %s=%s: expected a number >= 0 (or 'off')", k, v);
+    const char *k = keys[i], *v = vals[i];
+    double x = 0;
+    char opt[96];
+    snprintf(opt, sizeof opt, "--sigma %s", k);
+    if (strcmp(v, "off") && cli_parse_double(c, opt, v, 0, HUGE_VAL, 0, &x)) return CLI_USAGE;
     if (!strcmp(k, "force_N")) {
       if (!(x > 0)) return cli_usage_error(c, "--sigma force_N must be > 0 (the force is always fitted)");
       o->sigma_force_N = x;
@@ -153,10 +149,9 @@ static int parse_loss(const cli_ctx *c, const char *arg, pf_id_options *o) {
   double a = 1.0;
   if (colon) {
     *colon = '\0';
-    char *end;
-    a = pf_strtod_decimal(colon + 1, &end);
-    if (end == colon + 1 || *end || !(a > 0) || !isfinite(a))
-      return cli_usage_error(c, "--loss %s: the scale after ':' must be a number > 0", arg);
+    char opt[160];
+    snprintf(opt, sizeof opt, "--loss %s: the scale A", buf);
+    if (cli_parse_double(c, opt, colon + 1, 0, HUGE_VAL, CLI_OPEN_LO, &a)) return CLI_USAGE;
   }
   if (!strcmp(buf, "none")) o->loss = PF_LSQ_LOSS_NONE;
   else if (!strcmp(buf, "huber")) o->loss = PF_LSQ_LOSS_HUBER;
@@ -203,21 +198,9 @@ static int parse_word_option(const cli_ctx *c, int ch, const char *arg, id_args 
 
 /* The options with a number. */
 static int parse_number_option(const cli_ctx *c, int ch, const char *arg, id_args *a) {
-  char *end;
   switch (ch) {
-  case 'n': {
-    long v = strtol(arg, &end, 10);
-    if (end == arg || *end || v < 1 || v > PF_ID_MAXSTARTS)
-      return cli_usage_error(c, "--starts '%s': expected an integer in 1..%d", arg, PF_ID_MAXSTARTS);
-    a->opt.starts = (int)v;
-    return CLI_OK;
-  }
-  case 'S': {
-    unsigned long v = strtoul(arg, &end, 10);
-    if (end == arg || *end) return cli_usage_error(c, "--seed '%s': expected an integer", arg);
-    a->opt.seed = v;
-    return CLI_OK;
-  }
+  case 'n': return cli_parse_int(c, "--starts", arg, 1, PF_ID_MAXSTARTS, &a->opt.starts);
+  case 'S': return cli_parse_seed(c, "--seed", arg, &a->opt.seed);
   case 'j': return cli_parse_threads(c, arg, &a->opt.nthreads);
   case 'I': return cli_parse_int(c, "--max-iterations", arg, 1, 100000, &a->opt.max_iterations);
   default: return cli_parse_double(c, "--min-fit", arg, -1e9, 100, 0, &a->min_fit);
@@ -376,7 +359,7 @@ typedef struct id_outcome {
 
 /* FITTED.ini (with the fit summary as its header comment), the summary CSV and the
  * report, into their stages. */
-static int write_outputs(const cli_ctx *c, const id_args *a, int argc, char **argv,
+static int write_outputs(const cli_ctx *c, const pf_outset *os, const id_args *a, int argc, char **argv,
                          const id_outcome *w, const char *out_st, const char *sum_st,
                          const char *rep_st) {
   char header[40000];
@@ -391,10 +374,10 @@ static int write_outputs(const cli_ctx *c, const id_args *a, int argc, char **ar
     snprintf(header + l, sizeof header - l, "\nbase: %s\n%s",
              a->pfile ? a->pfile : "built-in defaults (Table 1)", w->text);
   if (pf_params_save(out_st, &fitted, header, &err) != PF_OK)
-    return cli_error(c, "--out %s: %s", a->out, err.msg);
+    return cli_output_error(c, os, "--out", a->out, &err);
   if (a->sumfile && pf_id_write_summary(sum_st, w->res, w->runs, a->ndata, w->vruns, w->vq, a->nval,
                                         &err) != PF_OK)
-    return cli_error(c, "--summary %s: %s", a->sumfile, err.msg);
+    return cli_output_error(c, os, "--summary", a->sumfile, &err);
   if (!a->rep) return CLI_OK;
   char cmdline[4096];
   l = (size_t)snprintf(cmdline, sizeof cmdline, "pamfinger");
@@ -402,7 +385,7 @@ static int write_outputs(const cli_ctx *c, const id_args *a, int argc, char **ar
     l += (size_t)snprintf(cmdline + l, sizeof cmdline - l, " %s", argv[i]);
   pf_id_report_input in = {"Parameter identification", cmdline, w->runs, a->ndata,
                            a->nval ? w->vruns : NULL, a->nval, a->nval ? w->vq : NULL, &a->opt, a->out};
-  if (pf_id_write_report(rep_st, &in, w->res, &err) != PF_OK) return cli_error(c, "report: %s", err.msg);
+  if (pf_id_write_report(rep_st, &in, w->res, &err) != PF_OK) return cli_output_error(c, os, "--report", a->rep, &err);
   return CLI_OK;
 }
 
@@ -453,7 +436,7 @@ static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_
     if (resp->verdict == PF_ID_VERDICT_WARNING)
       cli_warn(c, "the fit has warnings (see above): use its numbers with care");
     const id_outcome w = {resp, runs, vruns, vq, base, text};
-    rc = write_outputs(c, a, argc, argv, &w, out_st, sum_st, rep_st);
+    rc = write_outputs(c, os, a, argc, argv, &w, out_st, sum_st, rep_st);
   }
   for (int k = 0; k < MAXFILES; k++) {
     pf_run_free(&rd[k]);
@@ -485,9 +468,9 @@ int cmd_identify(int argc, char **argv, pf_outset *outer) {
   rc = os ? run_identify(&c, &a, &base, &spec, os, argc, argv) : CLI_FAIL;
   rc = cli_outputs_end(&c, os, rc);
   if (rc == CLI_OK) {
-    cli_info(&c, "wrote %s", a.out);
-    if (a.sumfile) cli_info(&c, "wrote %s", a.sumfile);
-    if (a.rep) cli_info(&c, "wrote %s/report.md", a.rep);
+    cli_wrote(&c, a.out, NULL, NULL);
+    if (a.sumfile) cli_wrote(&c, a.sumfile, NULL, NULL);
+    if (a.rep) cli_wrote(&c, a.rep, "report.md", NULL);
   }
   return rc;
 }

@@ -64,9 +64,9 @@ int cmd_params(int argc, char **argv, pf_outset *outer) {
   if (save) {
     pf_error err;
     if (pf_params_save(stage, &p, "written by pamfinger params", &err) != PF_OK)
-      rc = cli_error(&c, "--save %s: %s", save, err.msg);
+      rc = cli_output_error(&c, os, "--save", save, &err);
     rc = cli_outputs_end(&c, os, rc);
-    if (rc == CLI_OK) cli_info(&c, "wrote %s", save);
+    if (rc == CLI_OK) cli_wrote(&c, save, NULL, NULL);
   }
   return rc;
 }

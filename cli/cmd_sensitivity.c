@@ -93,11 +93,9 @@ static int parse_vary(const cli_ctx *c, const char *spec, pf_study_param *sp) {
     return cli_usage_error(c, "--vary %s: HI: %s (admissible range %s)", d->name, err.msg, adm);
   int n = 0;
   if (nf == 3) {
-    char *end;
-    const long v = strtol(f[2], &end, 10);
-    if (end == f[2] || *end || v < 2 || v > 10000)
-      return cli_usage_error(c, "--vary %s: N = '%s' must be a whole number from 2 to 10000", d->name, f[2]);
-    n = (int)v;
+    char opt[96];
+    snprintf(opt, sizeof opt, "--vary %s: N", d->name);
+    if (cli_parse_int(c, opt, f[2], 2, 10000, &n)) return CLI_USAGE;
   }
   if (!(lo < hi))
     return cli_usage_error(c, "--vary %s: lo = %.6g %s must be less than hi = %.6g %s", d->name, lo, d->unit, hi, d->unit);
@@ -228,7 +226,8 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   const char *columns = NULL;
   const char *vary[PF_STUDY_MAX_K];
   int nvary = 0;
-  long samples = 0, seed = 1, levels = 4, boot = 500;
+  long samples = 0, levels = 4, boot = 500;
+  unsigned long seed = 1;
   int threads = CLI_THREADS_DEFAULT;
   double max_runs = 2e5, max_s = 600;
   int force = 0;
@@ -258,7 +257,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
     case 'n': case 'R': if (cli_parse_long(&c, ch == 'n' ? "--samples" : "--trajectories", optarg, 1, 1L << 24, &samples)) return CLI_USAGE; break;
     case 'L': if (cli_parse_long(&c, "--levels", optarg, 2, 1000, &levels)) return CLI_USAGE; break;
     case 'B': if (cli_parse_long(&c, "--boot", optarg, 0, 100000, &boot)) return CLI_USAGE; break;
-    case 'S': if (cli_parse_long(&c, "--seed", optarg, 0, 2147483647L, &seed)) return CLI_USAGE; break;
+    case 'S': if (cli_parse_seed(&c, "--seed", optarg, &seed)) return CLI_USAGE; break;
     case 'T': if (cli_parse_threads(&c, optarg, &threads)) return CLI_USAGE; break;
     case 'X': if (cli_parse_double(&c, "--max-runs", optarg, 1, 1e12, 0, &max_runs)) return CLI_USAGE; break;
     case 'Y': if (cli_parse_double(&c, "--max-time", optarg, 0, 1e9, CLI_OPEN_LO, &max_s)) return CLI_USAGE; break;
@@ -315,7 +314,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   so.nthreads = threads;
   so.samples = (size_t)samples;
   so.morris_levels = (int)levels;
-  so.seed = (unsigned long)seed;
+  so.seed = seed;
   so.n_boot = (size_t)boot;
   cli_progress prog = {.c = &c, .label = "simulations"};
   so.progress = cli_progress_cb;
@@ -341,17 +340,17 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   if (rs != PF_OK) { cli_error(&c, "%s", err.msg); goto done; }
   if (study_failures(&c, st) != CLI_OK) goto done;
   if (!c.quiet) print_study(st, meth, in, k, par);
-  if (csv && pf_study_write_csv(csv_st, st, &err) != PF_OK) { cli_error(&c, "--csv %s: %s", csv, err.msg); goto done; }
+  if (csv && pf_study_write_csv(csv_st, st, &err) != PF_OK) { cli_output_error(&c, os, "--csv", csv, &err); goto done; }
   if (rep) {
-    if (pf_study_report_write(rep_st, st, in, &err) != PF_OK) { cli_error(&c, "%s", err.msg); goto done; }
+    if (pf_study_report_write(rep_st, st, in, &err) != PF_OK) { cli_output_error(&c, os, "--report", rep, &err); goto done; }
   }
   rc = CLI_OK;
 done:
   pf_study_destroy(st);
   pf_run_free(&run);
   rc = cli_outputs_end(&c, os, rc);
-  if (rc == CLI_OK && rep) cli_info(&c, "wrote %s/report.md and %s/runs.csv", rep, rep);
-  if (rc == CLI_OK && csv) cli_info(&c, "wrote %s", csv);
+  if (rc == CLI_OK && rep) cli_wrote(&c, rep, "report.md", "runs.csv");
+  if (rc == CLI_OK && csv) cli_wrote(&c, csv, NULL, NULL);
   return rc;
 }
 

@@ -135,7 +135,7 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
     if (run.pmu_Pa) { names[ne] = "pmu_meas_Pa"; cols[ne++] = run.pmu_Pa; }
     if (run.p1_Pa) { names[ne] = "p1_meas_Pa"; cols[ne++] = run.p1_Pa; }
     if (pf_trace_write(out_stage, tr, ne, names, cols, &err) != PF_OK) {
-      cli_error(&c, "--output %s: %s", out, err.msg);
+      cli_output_error(&c, os, "--output", out, &err);
       goto done;
     }
   }
@@ -149,7 +149,7 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
     if (isfinite(sm.rmse_vs_measured_N)) printf("rmse_vs_measured_N %.6g\n", sm.rmse_vs_measured_N);
   }
   if (rep && pf_sim_report_write(rep_stage, in, &p, &o, &run, tr, st, vref != NULL, &err) != PF_OK) {
-    cli_error(&c, "--report %s: %s", rep, err.msg);
+    cli_output_error(&c, os, "--report", rep, &err);
     goto done;
   }
   rc = CLI_OK;
@@ -158,7 +158,7 @@ done:
   pf_model_destroy(m);
   pf_run_free(&run);
   rc = cli_outputs_end(&c, os, rc);
-  if (rc == CLI_OK && out) cli_info(&c, "wrote %s", out);
-  if (rc == CLI_OK && rep) cli_info(&c, "wrote %s/report.md", rep);
+  if (rc == CLI_OK && out) cli_wrote(&c, out, NULL, NULL);
+  if (rc == CLI_OK && rep) cli_wrote(&c, rep, "report.md", NULL);
   return rc;
 }

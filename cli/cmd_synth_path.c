@@ -56,17 +56,6 @@ static void path_help(void) {
       "Exit status: 0 success, 1 failure (infeasible, bad data), 2 usage error.\n");
 }
 
-/* Whole-token integer in [lo, hi]; 0 or -1. */
-static int parse_int_range(const char *s, long lo, long hi, long *out) {
-  char *end;
-  errno = 0;
-  if (!s || !*s || isspace((unsigned char)*s)) return -1;
-  long v = strtol(s, &end, 10);
-  if (*end || errno == ERANGE || v < lo || v > hi) return -1;
-  *out = v;
-  return 0;
-}
-
 static int parse_real(const char *s, double *out, const char **rest) {
   char *end;
   errno = 0;
@@ -247,7 +236,6 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
       {"bound", 1, 0, 'B'}, {"unit", 1, 0, 'u'}, {"summary", 1, 0, 'S'}, {"out", 1, 0, 'o'},
       {"report", 1, 0, 'r'}, {"seed", 1, 0, 's'}, {"starts", 1, 0, 'n'}, {"maxeval", 1, 0, 'm'},
       CLI_OPTS_QUIET_VERBOSE_HELP, {0, 0, 0, 0}};
-  long v;
   cli_getopt g;
   cli_getopt_init(&g, c, argc, argv, opts);
   for (int ch; (ch = cli_getopt_next(&g)) != CLI_GETOPT_END;) {
@@ -261,15 +249,10 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
     case 'C': a->closed = 1; break;
     case 'Y': a->cyclic = 1; break;
     case 'F': a->offset = 1; break;
-    case 'T': {
-      const char *rest;
-      double d;
-      if (parse_real(optarg, &d, &rest) || *rest || d < 0.0 || d >= 89.5)
-        return cli_usage_error(c, "--min-transmission-deg %s: expected a number of deg in "
-                                  "[0, 89.5)", optarg);
-      a->mu_min_deg = d;
+    case 'T':
+      if (cli_parse_double(c, "--min-transmission-deg", optarg, 0.0, 89.5, CLI_OPEN_HI, &a->mu_min_deg))
+        return CLI_USAGE;
       break;
-    }
     case 'O':
       if (!strcmp(optarg, "increasing")) a->order = 1;
       else if (!strcmp(optarg, "decreasing")) a->order = -1;
@@ -296,25 +279,9 @@ static int parse_path_args(cli_ctx *c, int argc, char **argv, path_args *a,
     case 'S': if (cli_once(c, &a->sum, opts, ch)) return CLI_USAGE; break;
     case 'o': if (cli_once(c, &a->out, opts, ch)) return CLI_USAGE; break;
     case 'r': if (cli_once(c, &a->rep, opts, ch)) return CLI_USAGE; break;
-    case 's': {
-      char *e;
-      errno = 0;
-      unsigned long long sv = strtoull(optarg, &e, 10);
-      if (!isdigit((unsigned char)optarg[0]) || *e || errno == ERANGE || sv > 4294967295ULL)
-        return cli_usage_error(c, "--seed %s: expected an integer 0..4294967295", optarg);
-      o->seed = (unsigned long)sv;
-      break;
-    }
-    case 'n':
-      if (parse_int_range(optarg, 1, 1000, &v))
-        return cli_usage_error(c, "--starts %s: expected an integer 1..1000", optarg);
-      o->nstarts = (int)v;
-      break;
-    case 'm':
-      if (parse_int_range(optarg, 0, 100000000, &v))
-        return cli_usage_error(c, "--maxeval %s: expected an integer 0..100000000", optarg);
-      o->global_maxeval = (int)v;
-      break;
+    case 's': if (cli_parse_seed(c, "--seed", optarg, &o->seed)) return CLI_USAGE; break;
+    case 'n': if (cli_parse_int(c, "--starts", optarg, 1, 1000, &o->nstarts)) return CLI_USAGE; break;
+    case 'm': if (cli_parse_int(c, "--maxeval", optarg, 0, 100000000, &o->global_maxeval)) return CLI_USAGE; break;
     }
   }
   if (g.help) path_help();
@@ -359,23 +326,26 @@ static int run_path(cli_ctx *c, const path_args *a, const pf_pathsyn_options *o,
              "constrain it with --min-transmission-deg or compare other seeds",
              res.branch.worst_sin_mu, res.branch.worst_theta / PF_RAD_PER_DEG);
   cli_summary_add(&r, "branch_ok", res.branch.ok, "");
-  if ((sum_st && pf_write_atomic(sum_st, cli_summary_writer, &r, &err)) ||
-      (out_st && pf_write_atomic(out_st, cli_summary_writer, &r, &err))) {
-    cli_error(c, "%s", err.msg);
+  if (sum_st && pf_write_atomic(sum_st, cli_summary_writer, &r, &err)) {
+    cli_output_error(c, os, "--summary", a->sum, &err);
+    goto done;
+  }
+  if (out_st && pf_write_atomic(out_st, cli_summary_writer, &r, &err)) {
+    cli_output_error(c, os, "--out", a->out, &err);
     goto done;
   }
   if (rep_st) {
     char title[600];
     snprintf(title, sizeof title, "Path synthesis for %s", a->pts);
     if (pf_pathsyn_write_report(rep_st, prob, &res, theta, unit, title, &err)) {
-      cli_error(c, "%s", err.msg);
+      cli_output_error(c, os, "--report", a->rep, &err);
       goto done;
     }
   }
   rc = CLI_OK;
 done:
   rc = cli_outputs_end(c, os, rc);
-  if (rc == CLI_OK && a->rep) cli_info(c, "wrote %s/report.md", a->rep);
+  if (rc == CLI_OK && a->rep) cli_wrote(c, a->rep, "report.md", NULL);
   return rc;
 }
 

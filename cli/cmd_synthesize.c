@@ -353,7 +353,7 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
       else if (!strcmp(optarg, "sagittal")) a->placement = PF_SYN_PLACE_SAGITTAL;
       else r = cli_usage_error(c, "--placement must be lateral or sagittal");
       break;
-    case 's': { long v; r = cli_parse_long(c, "--seed", optarg, 0, 2147483647L, &v); a->o.seed = (unsigned long)v; } break;
+    case 's': r = cli_parse_seed(c, "--seed", optarg, &a->o.seed); break;
     case 'n': r = cli_parse_int(c, "--popsize", optarg, 5, 100000, &a->o.popsize); break;
     case 'g': r = cli_parse_int(c, "--generations", optarg, 0, 1000000, &a->o.generations); break;
     case 'B': if (a->nb < 32) a->bounds[a->nb++] = optarg; else r = cli_usage_error(c, "too many --bound"); break;
@@ -503,17 +503,20 @@ static int run_evaluate(cli_ctx *c, const syn_args *a, const pf_syn_problem *pr,
   sum_design(s, bp, &ev);
   int w = sum_st ? pf_write_atomic(sum_st, cli_summary_writer, s, &err) : PF_OK;
   free(s);
-  if (w) { cli_error(c, "%s", err.msg); goto done; }
+  if (w) { cli_output_error(c, os, "--summary", a->sum, &err); goto done; }
   if (rep_st) {
     char title[256];
     snprintf(title, sizeof title, "Evaluation of %s for finger %s", a->base, label);
-    if (pf_syn_write_report(rep_st, pr, bp, NULL, title, label, NULL, &err)) { cli_error(c, "%s", err.msg); goto done; }
+    if (pf_syn_write_report(rep_st, pr, bp, NULL, title, label, NULL, &err)) {
+      cli_output_error(c, os, "--report", a->rep, &err);
+      goto done;
+    }
   }
   /* an infeasible design is a failed check, as an unconverged fit is for identify: its
    * margins (summary, report) are the answer and are kept, but the exit status is 1 */
   rc = cli_outputs_end(c, os, CLI_OK);
   os = NULL;
-  if (rc == CLI_OK && a->rep) cli_info(c, "wrote %s/report.md", a->rep);
+  if (rc == CLI_OK && a->rep) cli_wrote(c, a->rep, "report.md", NULL);
   if (rc == CLI_OK && !ev.feasible)
     rc = cli_error(c, "the design is INFEASIBLE: it violates constraint '%s' (margin %.4g %s)%s",
                    pf_syn_con_name(ev.worst), ev.margin[ev.worst] / pf_syn_con_scale(ev.worst),
@@ -546,9 +549,10 @@ static void print_result(const cli_ctx *c, const pf_syn_result *res, const char 
 }
 
 /* Writes LINKAGE.ini, MAPPED.csv, the summary and the report into their stages. */
-static int write_finger_outputs(cli_ctx *c, const pf_syn_problem *pr, const pf_syn_result *res,
-                                int feasible, const char *label, const char *const st[4],
-                                const char *out, const char *inout) {
+static int write_finger_outputs(cli_ctx *c, const pf_outset *os, const syn_args *a, const pf_syn_problem *pr,
+                                const pf_syn_result *res, int feasible, const char *label,
+                                const char *const st[4], const char *inout) {
+  const char *out = a->out;
   pf_error err;
   char adv[256], hdr[3072];
   pf_syn_relax_text(res, adv, sizeof adv);
@@ -561,9 +565,9 @@ static int write_finger_outputs(cli_ctx *c, const pf_syn_problem *pr, const pf_s
            res->algorithm, res->eval.sweep_rad / PF_RAD_PER_DEG, res->params.linkage.alpha_min / PF_RAD_PER_DEG,
            res->params.linkage.alpha_max / PF_RAD_PER_DEG, res->rmse_sim_N, inout, res->rmse_target_N,
            adv[0] ? "\n" : "", adv);
-  if (pf_params_save(st[0], &res->params, hdr, &err)) return cli_error(c, "%s", err.msg);
+  if (pf_params_save(st[0], &res->params, hdr, &err)) return cli_output_error(c, os, "--out", out, &err);
   mapped_csv mc = {&pr->base, &res->params};
-  if (pf_write_atomic(st[1], mapped_writer, &mc, &err)) return cli_error(c, "%s", err.msg);
+  if (pf_write_atomic(st[1], mapped_writer, &mc, &err)) return cli_output_error(c, os, "--input-out", inout, &err);
   if (st[2]) {
     cli_summary *s = calloc(1, sizeof *s);
     if (!s) return cli_error(c, "out of memory");
@@ -575,13 +579,14 @@ static int write_finger_outputs(cli_ctx *c, const pf_syn_problem *pr, const pf_s
     cli_summary_add(s, "relax.found", res->relax.found, "");
     int w = pf_write_atomic(st[2], cli_summary_writer, s, &err);
     free(s);
-    if (w) return cli_error(c, "%s", err.msg);
+    if (w) return cli_output_error(c, os, "--summary", a->sum, &err);
   }
   if (st[3]) {
     char title[256];
     snprintf(title, sizeof title, "Linkage synthesized for finger %s%s", label, feasible ? "" : " (INFEASIBLE)");
     const char *files[2] = {out, inout};
-    if (pf_syn_write_report(st[3], pr, &res->params, res, title, label, files, &err)) return cli_error(c, "%s", err.msg);
+    if (pf_syn_write_report(st[3], pr, &res->params, res, title, label, files, &err))
+      return cli_output_error(c, os, "--report", a->rep, &err);
   }
   return CLI_OK;
 }
@@ -619,7 +624,7 @@ static int run_finger(cli_ctx *c, const syn_args *a, const pf_syn_problem *pr, c
     cli_error(c, "%s", err.msg);
   } else {
     print_result(c, res, label, pr);
-    rc = write_finger_outputs(c, pr, res, s == PF_OK, label, st, a->out, inout);
+    rc = write_finger_outputs(c, os, a, pr, res, s == PF_OK, label, st, inout);
     if (rc == CLI_OK && s) {
       cli_error(c, "finger %s: %s (%ld evaluations, %.2f s); the least violating design is "
                    "written, marked INFEASIBLE", label, err.msg, res->evaluations, res->cpu_s);

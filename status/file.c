@@ -208,6 +208,42 @@ pf_status pf_write_atomic(const char *path, int (*writer)(FILE *f, void *user), 
                    pf_strerror(rc > 0 ? rc : PF_ERR_IO));
 }
 
+/* ---------------------------------------------------------------- path spelling */
+
+char *pf_path_tidy(char *p) {
+  if (!p) return p;
+  char *w = p;
+  char prev = '\0'; /* the previous character read (w may have overwritten it) */
+  for (const char *r = p; *r;) {
+    const char ch = *r;
+    if (ch == '/') {
+      if (w == p || w[-1] != '/') *w++ = '/';
+      r++;
+    } else if (ch == '.' && (r[1] == '/' || !r[1]) && prev == '/') {
+      r += r[1] ? 2 : 1; /* a "." component after the first */
+      continue;            /* prev stays '/' */
+    } else {
+      *w++ = *r++;
+    }
+    prev = ch;
+  }
+  while (w - p > 1 && w[-1] == '/') w--;
+  *w = '\0';
+  return p;
+}
+
+char *pf_path_join(const char *dir, const char *name) {
+  if (!dir || !name) return NULL;
+  const size_t a = strlen(dir), b = strlen(name);
+  char *p = malloc(a + b + 2);
+  if (!p) return NULL;
+  memcpy(p, dir, a);
+  size_t k = a;
+  if (a > 0) p[k++] = '/';
+  memcpy(p + k, name, b + 1);
+  return pf_path_tidy(p);
+}
+
 /* ---------------------------------------------------------------- output transaction */
 
 typedef struct os_item {
@@ -481,6 +517,41 @@ pf_status pf_outset_dir(pf_outset *os, const char *dir, const char **stage, pf_e
   int rc = add_item(os, dir, real, tmpl, 1, 0, err);
   if (rc == PF_OK) *stage = os->it[os->n - 1].stage;
   return rc;
+}
+
+/* Replaces every occurrence of `from` in msg (buffer of len bytes) by `to`, cut to fit. */
+static void replace_all(char *msg, size_t len, const char *from, const char *to) {
+  const size_t lf = strlen(from);
+  if (!lf || !strstr(msg, from)) return;
+  char *out = malloc(len);
+  if (!out) return; /* the message keeps the stage name: still true, only less tidy */
+  size_t w = 0;
+  for (const char *r = msg; *r && w + 1 < len;) {
+    if (strncmp(r, from, lf) == 0) {
+      for (const char *t = to; *t && w + 1 < len; t++) out[w++] = *t;
+      r += lf;
+    } else {
+      out[w++] = *r++;
+    }
+  }
+  out[w] = '\0';
+  memcpy(msg, out, w + 1);
+  free(out);
+}
+
+void pf_outset_unstage(const pf_outset *os, char *msg, size_t len) {
+  if (!os || !msg || !len) return;
+  for (int i = 0; i < os->n; i++) {
+    const os_item *it = &os->it[i];
+    /* a direct output's stage is its resolved path (a link's target): named as given */
+    const char *stage = it->direct ? it->real : it->stage;
+    if (!stage || !stage[0]) continue;
+    char *name = dupstr(it->path);
+    if (!name) return;
+    pf_path_tidy(name);
+    if (strcmp(stage, name) != 0) replace_all(msg, len, stage, name);
+    free(name);
+  }
 }
 
 /* Removes a staging directory and what is in it (files and, depth-limited, folders). */

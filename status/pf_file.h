@@ -56,6 +56,18 @@ pf_status pf_write_atomic(const char *path, int (*writer)(FILE *f, void *user), 
  * *created (may be NULL) = 1 if the last component was created by this call. */
 int pf_mkdir_p(const char *path, size_t *failed, int *created);
 
+/* ---------------------------------------------------------------- path spelling */
+
+/* Tidies the path p in place for messages and joins, without touching the file system:
+ * runs of '/' become one, "." components after the first are dropped ("a/./b" -> "a/b",
+ * "rep/." -> "rep"; a leading "./" is kept as the user wrote it) and trailing '/' are
+ * removed ("rep//" -> "rep"; "/" stays "/"). ".." is kept (it depends on symbolic links).
+ * Returns p (NULL is returned as is). */
+char *pf_path_tidy(char *p);
+/* "dir/name" tidied ("rep/" + "report.md" -> "rep/report.md"), malloc'ed; NULL when out
+ * of memory. dir "" gives name. */
+char *pf_path_join(const char *dir, const char *name);
+
 /* ---------------------------------------------------------------- output transaction */
 
 /* All outputs of one run: register the run's inputs and outputs early (before the
@@ -81,6 +93,12 @@ pf_status pf_outset_file(pf_outset *os, const char *path, const char **stage, pf
  * an output directory or an output file of this run; PF_ERR_IO if dir or one of its
  * existing parents is not a directory, or nothing can be created there. */
 pf_status pf_outset_dir(pf_outset *os, const char *dir, const char **stage, pf_error *err);
+/* Rewrites the message msg (a NUL-terminated string in a buffer of len bytes, in place)
+ * so that it names outputs as the user gave them: every stage path of os (a temp file, a
+ * staging directory, or the resolved path of a device written directly) is replaced by
+ * its output's name, tidied ("rep.tmp.Ab12Cd/report.md" -> "rep/report.md"). Text that
+ * no longer fits is cut at len - 1 bytes. os or msg NULL: nothing. */
+void pf_outset_unstage(const pf_outset *os, char *msg, size_t len);
 /* Moves every staged output into place. Before the first rename it creates the missing
  * directories and checks that no staged file would replace an input; a failure there
  * aborts cleanly. PF_OK, PF_ERR_INVALID, PF_ERR_IO. After it, os only needs destroying. */

@@ -33,7 +33,7 @@ expect 2 "admissible range" -- $S --vary spring.F_m0=-5N:20N
 expect 2 "word option" -- $S --vary linkage.tendon=0:1
 expect 2 "expected" -- $S --vary controller.Kp
 expect 2 "expected" -- $S --vary controller.Kp=0.1
-expect 2 "N = " -- $S --vary controller.Kp=0.1:1:1
+expect 2 "N '1': expected a whole number from 2 to 10000" -- $S --vary controller.Kp=0.1:1:1
 expect 2 "given twice" -- $S --vary controller.Kp=0.1:1 --vary controller.Kp=0.2:1
 expect 2 "--method" -- $S --method bogus
 expect 2 "exactly two" -- $S --method grid --vary controller.Kp=0.1:1

@@ -9,10 +9,10 @@ set -u
 PF="$1"; SRC="$2"
 . "$SRC/tests/cli/lib.sh"
 printf 'x_mm,y_mm\n3,3\n2.759,3.363\n2.372,3.663\n1.890,3.862\n1.355,3.943\n' > pts.csv
-expect 2 "--starts 2x" -- "$PF" synthesize path --points pts.csv --starts 2x
-expect 2 "--starts 99999999999" -- "$PF" synthesize path --points pts.csv --starts 99999999999
-expect 2 "--seed abc" -- "$PF" synthesize path --points pts.csv --seed abc
-expect 2 "--seed -1" -- "$PF" synthesize path --points pts.csv --seed -1
+expect 2 "--starts '2x': expected a whole number from 1 to 1000" -- "$PF" synthesize path --points pts.csv --starts 2x
+expect 2 "--starts '99999999999': expected a whole number from 1 to 1000" -- "$PF" synthesize path --points pts.csv --starts 99999999999
+expect 2 "--seed 'abc': expected a whole number from 0 to 4294967295" -- "$PF" synthesize path --points pts.csv --seed abc
+expect 2 "--seed '-1': expected a whole number from 0 to 4294967295" -- "$PF" synthesize path --points pts.csv --seed -1
 expect 2 "--maxeval" -- "$PF" synthesize path --points pts.csv --maxeval ""
 expect 2 "unexpected argument 'junk'" -- "$PF" synthesize path --points pts.csv junk
 expect 2 "--timing" -- "$PF" synthesize path --points pts.csv --timing sometimes

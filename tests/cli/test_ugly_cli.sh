@@ -17,7 +17,7 @@ expect 1 "pamfinger design: error: empty.csv: empty file" -- timeout 30 "$PF" de
 expect 1 "notthere.ini" -- timeout 30 "$PF" design --out d.csv --verify --truth notthere.ini
 [ -e d.csv ] && fail "design wrote d.csv for a bad input"
 for s in 99999999999999999999 -1 4294967296 1x; do
-  expect 2 "--seed '$s': expected a whole number from 0 to 2147483647" -- "$PF" design --out d.csv --seed "$s"
+  expect 2 "--seed '$s': expected a whole number from 0 to 4294967295" -- "$PF" design --out d.csv --seed "$s"
 done
 no_temps "design"
 

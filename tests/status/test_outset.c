@@ -3,7 +3,10 @@
  * an output directory "rep", "rep/" and "./rep" is one directory (a second registration
  * is refused, whichever comes first, and "rep/" commits like "rep"); an output file and an
  * output directory of one name are refused in either order; an output file name ending
- * in '/' is refused with the reason. Runs in a private scratch directory.
+ * in '/' is refused with the reason. The spelling helpers: pf_path_tidy and
+ * pf_path_join ("rep//" + "report.md" is "rep/report.md"), and pf_outset_unstage, which
+ * makes a message about a stage (temp file, staging directory) name the output as given.
+ * Runs in a private scratch directory.
  */
 #include "pf_file.h"
 #include "pf_test.h"
@@ -39,6 +42,61 @@ static void refused_pair(const char *a, const char *b, const char *why) {
   pf_outset_destroy(os);
 }
 
+static void tidy_is(const char *in, const char *want) {
+  char b[256];
+  snprintf(b, sizeof b, "%s", in);
+  pf_path_tidy(b);
+  if (strcmp(b, want)) fprintf(stderr, "pf_path_tidy('%s') = '%s', expected '%s'\n", in, b, want);
+  CHECK(strcmp(b, want) == 0);
+}
+
+static void join_is(const char *dir, const char *name, const char *want) {
+  char *j = pf_path_join(dir, name);
+  CHECK(j != NULL);
+  if (j && strcmp(j, want)) fprintf(stderr, "pf_path_join('%s', '%s') = '%s', expected '%s'\n", dir, name, j, want);
+  CHECK(j && strcmp(j, want) == 0);
+  free(j);
+}
+
+static void test_spelling(void) {
+  tidy_is("rep", "rep");
+  tidy_is("rep/", "rep");
+  tidy_is("rep//", "rep");
+  tidy_is("./rep", "./rep");
+  tidy_is("./rep/./", "./rep");
+  tidy_is("a//b///c", "a/b/c");
+  tidy_is("a/./b/.", "a/b");
+  tidy_is("a/../b", "a/../b"); /* ".." depends on links: kept */
+  tidy_is("a/.b/..c", "a/.b/..c");
+  tidy_is("/", "/");
+  tidy_is("//", "/");
+  tidy_is("/./", "/");
+  tidy_is(".", ".");
+  tidy_is("./", ".");
+  tidy_is("", "");
+  join_is("rep/", "report.md", "rep/report.md");
+  join_is("rep//", "report.md", "rep/report.md");
+  join_is("./rep", "report.md", "./rep/report.md");
+  join_is("/", "x", "/x");
+  join_is("", "x.csv", "x.csv");
+  CHECK(pf_path_tidy(NULL) == NULL);
+
+  /* a message about the stages names the outputs as given, tidied */
+  pf_error err;
+  pf_outset *os = pf_outset_create(&err);
+  const char *sd = NULL, *sf = NULL;
+  CHECK(pf_outset_dir(os, "urep//", &sd, &err) == PF_OK);
+  CHECK(pf_outset_file(os, "u.csv", &sf, &err) == PF_OK);
+  char msg[512];
+  snprintf(msg, sizeof msg, "%s/report.md: cannot write: No space left on device; and %s: too", sd, sf);
+  pf_outset_unstage(os, msg, sizeof msg);
+  CHECK_STR_CONTAINS(msg, "urep/report.md: cannot write: No space left on device; and u.csv: too");
+  CHECK(strstr(msg, ".tmp.") == NULL);
+  pf_outset_unstage(NULL, msg, sizeof msg); /* nothing */
+  pf_outset_destroy(os);
+  CHECK(!exists_file("u.csv"));
+}
+
 int main(void) {
   char dir[4096];
   if (!pf_test_scratch_dir("outset", dir, sizeof dir) || chdir(dir) != 0) return 1;
@@ -51,6 +109,7 @@ int main(void) {
     if (!exist) refused_pair("f:rep", "d:rep/", "already an output file");
   }
   CHECK(rmdir("rep") == 0);
+  test_spelling();
   /* an output file name that ends in '/' */
   pf_error err;
   pf_outset *os = pf_outset_create(&err);
