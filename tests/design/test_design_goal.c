@@ -1,7 +1,6 @@
 /*
- * test_design_goal.c: the goal of `pamfinger design` with its DEFAULT settings (what
- * `pamfinger design --out X.csv --verify` runs; library defaults, seed 1): the designed
- * 8-s replay experiment at the Table 1 base
+ * test_design_goal.c: the goal of `pamfinger design` (library defaults, seed 1, but a
+ * smaller search budget, see below): the designed 8-s replay experiment at the Table 1 base
  *   - keeps the rig limits on the simulation (|F| < 80 N, p_mu < 600 kPa, holds >= 0.1 s,
  *     alpha_1 inside 20-50 deg) and, at the off-base truths, |F| below the FR1020's 89 N;
  *   - beats the issue's staircase (16 x 0.5 s, 0-4 V, 30 deg) on the D criterion;
@@ -14,7 +13,14 @@
  *     (force 0.05 N, a 0.09-deg encoder with a random zero, no pressure sensor; from a
  *     start 10 % off) gives identify's own relative s.e. < 0.5 %, |corr| < 0.9 at the base
  *     (< 0.95 off it) and errors within 4 predicted standard errors.
- * One full default design (the slow part: about 800 simulations with sensitivities).
+ * The budget: every evaluation is an 8-s simulation with six forward sensitivities at
+ * rtol 1e-8 (about 50 ms), and the default 320 + 480 evaluations took 41 of the test's
+ * 48 s of CPU in Release (the three verification fits about 1.7 s each). The design
+ * below runs 80 + 120 (40 % global, 60 % local, the default split): on seeds 1-5 every
+ * goal above holds there (largest predicted relative s.e. 0.30-0.48 %); at 60 + 90 seed 1
+ * misses 0.5 % off the base (0.52 and 0.53 %), so this budget is no free pass. The
+ * default budget stays what `pamfinger design` runs (its margin is for other bases,
+ * durations and fitted sets); this test checks that the design logic reaches the goal.
  */
 #include "pf_identify.h"
 #include "pf_math.h"
@@ -52,6 +58,8 @@ int main(void) {
   const int n = sp.n;
   pf_design_options o;
   pf_design_default_options(&o);
+  o.global_evals = 80; /* of the default 320 + 480: see the budget above */
+  o.local_evals = 120;
   pf_design_result r;
   pf_error err;
   CHECK(pf_design_optimize(&base, &sp, &o, &r, &err) == 0);
