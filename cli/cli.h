@@ -94,6 +94,12 @@ int cli_read_run(const cli_ctx *c, const char *path, const char *columns, const 
  * with the file, the first sample outside (time and value), the count and the range;
  * nothing for a run without vref_V. */
 void cli_warn_vref_range(const cli_ctx *c, const char *path, const pf_run_data *run, const pf_params *p);
+/* Why a simulation of run may have failed, for its error message: "" when its angle stays
+ * inside the working range [linkage.alpha_min, linkage.alpha_max] of p; else "; the input
+ * angle leaves the working range ... at t = T s (alpha1 = A deg)", and when every value
+ * would be inside in the other unit, the question whether the column is in degrees
+ * (alpha1_deg) or radians (alpha1_rad). Cut to len bytes. */
+void cli_angle_hint(const pf_run_data *run, const pf_params *p, char *buf, size_t len);
 /* --columns MAP: checks the mapping at option time (usage error naming --columns; given
  * twice, a usage error too: the mappings are not merged). *out must start NULL. */
 int cli_parse_columns(const cli_ctx *c, const char *text, const char **out);

@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "pf_clock.h"
 #include "pf_file.h"
+#include "pf_math.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -142,11 +143,18 @@ static int apply_sets(const cli_ctx *c, const cli_sets *sets, pf_params *p, pf_p
   return CLI_OK;
 }
 
+/* 1 if path names a directory (an input given as a directory is said so, not "read error"). */
+static int is_dir(const char *path) {
+  struct stat st;
+  return path && stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
 int cli_load_params(const cli_ctx *c, const char *file, const cli_sets *sets, pf_params *p,
                     pf_param_origins *o) {
   pf_error err;
   pf_default_params(p);
   if (o) pf_origins_init(o);
+  if (file && is_dir(file)) return cli_error(c, "%s: is a directory, expected a parameter file (.ini)", file);
   if (file && pf_params_load(file, p, o, &err) != PF_OK) return cli_error(c, "%s", err.msg);
   if (apply_sets(c, sets, p, o) != CLI_OK) return CLI_FAIL;
   if (pf_params_validate(p, &err) != PF_OK) return cli_error(c, "%s", err.msg);
@@ -188,6 +196,7 @@ int cli_apply_run_meta(const cli_ctx *c, const pf_run_data *run, const cli_sets 
 int cli_read_run(const cli_ctx *c, const char *path, const char *columns, const cli_sets *sets,
                  pf_params *p, pf_param_origins *o, pf_run_data *run) {
   pf_error err;
+  if (is_dir(path)) return cli_error(c, "%s: is a directory, expected a CSV file", path); /* not "read error" */
   if (pf_run_read_columns(path, columns, run, &err) != PF_OK) return cli_error(c, "%s", err.msg);
   if (p && cli_apply_run_meta(c, run, sets, p, o) != CLI_OK) {
     pf_run_free(run);
@@ -584,4 +593,25 @@ void cli_wrote(const cli_ctx *c, const char *dir, const char *name, const char *
   else cli_info(c, "wrote %s", a ? a : dir);
   free(a);
   free(b);
+}
+
+void cli_angle_hint(const pf_run_data *run, const pf_params *p, char *buf, size_t len) {
+  if (!len) return;
+  buf[0] = '\0';
+  const double lo = p->linkage.alpha_min, hi = p->linkage.alpha_max, d2r = PF_PI / 180;
+  size_t first = run->n;
+  int as_deg = run->n > 0, as_rad = run->n > 0; /* every value inside in the other unit */
+  for (size_t i = 0; i < run->n; i++) {
+    const double a = run->alpha1_rad[i];
+    if ((a < lo || a > hi) && first == run->n) first = i;
+    as_deg = as_deg && a * d2r >= lo && a * d2r <= hi;
+    as_rad = as_rad && a / d2r >= lo && a / d2r <= hi;
+  }
+  if (first == run->n) return;
+  snprintf(buf, len, "; the input angle leaves the working range [%.6g, %.6g] deg (linkage.alpha_min, "
+                     "linkage.alpha_max) at t = %.6g s (alpha1 = %.6g deg)%s",
+           lo / d2r, hi / d2r, run->time_s[first], run->alpha1_rad[first] / d2r,
+           as_deg   ? ": read as degrees every value would be inside it; is the column alpha1_deg?"
+           : as_rad ? ": read as radians every value would be inside it; is the column alpha1_rad?"
+                    : "");
 }

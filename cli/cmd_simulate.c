@@ -93,7 +93,9 @@ int cmd_simulate(int argc, char **argv, pf_outset *outer) {
   int st_sim = pf_sim_set_input(s, run.n, run.time_s, run.alpha1_rad, vref, &err);
   if (st_sim == PF_OK) st_sim = pf_simulate(m, s, &err);
   if (st_sim != PF_OK) {
-    if (!(st_sim == PF_ERR_CANCELLED && cli_interrupted())) cli_error(&c, "%s: %s", in, err.msg);
+    char hint[400];
+    cli_angle_hint(&run, &p, hint, sizeof hint);
+    if (!(st_sim == PF_ERR_CANCELLED && cli_interrupted())) cli_error(&c, "%s: %s%s", in, err.msg, hint);
     goto done; /* interrupted: cli_outputs_end says so and exits 128 + signal */
   }
   const pf_trace *tr = pf_sim_trace(s);

@@ -166,6 +166,16 @@ static int read_points(const cli_ctx *c, const char *file, path_pts *p) {
   pf_csv_table_free(&t);
   if (st) return st;
   if (p->n < 3) return cli_error(c, "%s: need at least 3 points (got %d)", file, p->n);
+  /* the same point repeated is one target: a "path" through fewer than 3 distinct points
+   * is met by any linkage and would be reported as a perfect fit */
+  int distinct = 0;
+  for (int i = 0; i < p->n && distinct < 3; i++) {
+    int seen = 0;
+    for (int j = 0; j < i && !seen; j++) seen = p->x[j] == p->x[i] && p->y[j] == p->y[i];
+    distinct += !seen;
+  }
+  if (distinct < 3)
+    return cli_error(c, "%s: need at least 3 distinct points (the %d rows hold %d)", file, p->n, distinct);
   p->has_theta = col[2] >= 0;
   return CLI_OK;
 }

@@ -5,8 +5,11 @@
  * PLplot keeps process-global state and is not thread-safe: every function here must be
  * called from one thread at a time (see pf_report.h). Each plot creates its own stream
  * (plmkstrm), routes PLplot's recoverable errors into a buffer (plsError) instead of
- * stderr, renders into a temp file made by mkstemp in the report directory, ends the
- * stream with plend1 and restores the caller's current stream. Before a stream is made
+ * stderr, renders into memory (open_memstream handed to PLplot with plsfile: PLplot's
+ * driver ignores failed writes, so a full disk or a file-size limit would leave a cut
+ * SVG behind a successful report), ends the stream with plend1, restores the caller's
+ * current stream and then writes the SVG into a temp file made by mkstemp in the report
+ * directory, checking every write. Before a stream is made
  * the presence of the svg driver is checked (plgDevs), because PLplot exits the process
  * when plinit cannot find its device. Text given by callers has PLplot's escape character
  * '#' doubled so it prints literally. Markers are Unicode glyphs drawn with plstring.
@@ -14,6 +17,7 @@
 #include "report_priv.h"
 #include "pf_file.h"
 
+#include <errno.h>
 #include <math.h>
 #include <plplot.h>
 #include <stdlib.h>
@@ -53,7 +57,10 @@ typedef struct plot_ctx {
   pf_report *r;
   const pf_plot_spec *spec;
   char *final;     /* dir/name.svg */
-  char *tmp;       /* temp path PLplot writes */
+  char *tmp;       /* temp path the SVG is written to */
+  FILE *mem;       /* PLplot's output stream (open_memstream; PLplot closes it) */
+  char *buf;       /* its buffer, valid once closed */
+  size_t len;
   PLINT old_strm;  /* caller's current stream, restored at the end */
   int have_strm;   /* a stream was created and must be ended */
   PLINT errcode;   /* set by PLplot's plabort through plsError */
@@ -196,7 +203,9 @@ static int plot_begin(pf_report *r, const pf_plot_spec *spec, plot_ctx *c, const
   c->have_strm = 1;
   plsError(&c->errcode, c->errmsg);
   plsdev("svg");
-  plsfnam(c->tmp);
+  if (!(c->mem = open_memstream(&c->buf, &c->len)))
+    return fail(r, err, PF_ERR_NOMEM, "out of memory for plot '%s'%s", spec->name, "");
+  plsfile(c->mem);
   plspage(0.0, 0.0, (PLINT)c->w, (PLINT)c->h, 0, 0);
   plscmap0(pal_r, pal_g, pal_b, 16);
   /* translucent copies of the 16 colours at COL_LIGHT + i, for dense point clouds */
@@ -218,13 +227,42 @@ static int plot_begin(pf_report *r, const pf_plot_spec *spec, plot_ctx *c, const
   return PF_OK;
 }
 
+/* Writes the rendered SVG (c->buf) into its temp file; a failed write (ENOSPC, EFBIG)
+ * fails the report with the reason. */
+static int plot_save(plot_ctx *c, pf_error *err) {
+  pf_error e;
+  pf_clearerr(&e);
+  FILE *f = c->buf ? fopen(c->tmp, "w") : NULL;
+  if (!f)
+    return fail(c->r, err, c->buf ? PF_ERR_IO : PF_ERR_NOMEM, "%s: cannot write: %s", c->final,
+                c->buf ? strerror(errno) : "out of memory");
+  errno = 0;
+  if (fwrite(c->buf, 1, c->len, f) != c->len) { /* the reason now: stdio keeps only the flag */
+    const int we = errno ? errno : EIO;
+    fclose(f);
+    return fail(c->r, err, PF_ERR_IO, "%s: cannot write: %s", c->final, strerror(we));
+  }
+  if (pf_stream_close(f, c->final, &e) != PF_OK) {
+    if (err) *err = e;
+    return pf_rep_fail(c->r, &e);
+  }
+  return PF_OK;
+}
+
 /* Ends the stream; on success registers the SVG and links it from the Markdown. */
 static int plot_end(plot_ctx *c, int st, pf_error *err) {
   if (c->have_strm) {
+    PLINT level = 0;
+    plglevel(&level); /* initialised: plend1 closes the output stream (PLplot's plCloseFile) */
     plend1();
     plsstrm(c->old_strm);
     c->have_strm = 0;
+    if (level <= 0 && c->mem) fclose(c->mem);
+    c->mem = NULL;
   }
+  if (st == PF_OK && !c->errcode) st = plot_save(c, err);
+  free(c->buf);
+  c->buf = NULL;
   const pf_plot_spec *spec = c->spec;
   if (c->errcode) { /* PLplot reported an error (plabort) into our buffer */
     if (pf_report_status(c->r, NULL) == PF_OK)

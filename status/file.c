@@ -90,6 +90,30 @@ pf_status pf_output_resolve(const char *path, char **real_out, int *direct, pf_e
   return PF_OK;
 }
 
+/* Why nothing can be created at `final` (errno e of mkstemp beside it), in the user's
+ * terms: a missing directory is named as such ("--output nodir/x.csv": "the directory
+ * 'nodir' does not exist", not "cannot create a temporary file: No such file ..."). */
+static pf_status create_error(const char *final, int e, pf_error *err) {
+  const char *sl = strrchr(final, '/');
+  char *dir = !sl ? dupstr(".") : sl == final ? dupstr("/") : malloc((size_t)(sl - final) + 1);
+  if (dir && sl && sl != final) {
+    memcpy(dir, final, (size_t)(sl - final));
+    dir[sl - final] = '\0';
+  }
+  if (!dir) return pf_seterr(err, PF_ERR_NOMEM, "%s: out of memory", final);
+  struct stat st;
+  const int there = stat(dir, &st) == 0;
+  int rc;
+  if ((e == ENOENT || e == ENOTDIR) && !there)
+    rc = pf_seterr(err, PF_ERR_IO, "%s: cannot be created: the directory '%s' does not exist", final, dir);
+  else if (there && !S_ISDIR(st.st_mode))
+    rc = pf_seterr(err, PF_ERR_IO, "%s: cannot be created: '%s' is not a directory", final, dir);
+  else
+    rc = pf_seterr(err, PF_ERR_IO, "%s: cannot create a file in '%s': %s", final, dir, strerror(e));
+  free(dir);
+  return rc;
+}
+
 pf_status pf_tempfile(const char *final, char **tmp_out, FILE **f_out, pf_error *err) {
   static const char suffix[] = ".tmp.XXXXXX";
   size_t n = strlen(final);
@@ -101,8 +125,7 @@ pf_status pf_tempfile(const char *final, char **tmp_out, FILE **f_out, pf_error 
   if (fd < 0) {
     int e = errno;
     free(t);
-    return pf_seterr(err, PF_ERR_IO, "%s: cannot create a temporary file next to it: %s", final,
-                     strerror(e));
+    return create_error(final, e, err);
   }
   /* mkstemp makes 0600 files; outputs are ordinary files, or keep the mode they had */
   struct stat st;

@@ -5,7 +5,7 @@
 # A failed write names the output once, as the user gave it, with the system's reason:
 # on a private /dev/full-like node (mknod in this scratch directory, never the machine's
 # /dev) "--output full: cannot write: No space left on device", not "full: full: ...";
-# over the file-size limit (ulimit -f) a report is named "rep/report.md", never its
+# over the file-size limit (ulimit -f) a report's file is named "rep/NAME.svg", never its
 # staging directory or temp file (".tmp."). Whole numbers and numbers in option values
 # refuse blanks around them (strtol skips leading ones: "--seed ' 5'" was 5), naming the
 # option and the range, exit 2, no output.
@@ -67,7 +67,8 @@ fi
 # over the file-size limit: the report is named as given, not by its stage
 ( ulimit -f 4; exec "$PF" simulate --input in.csv --report big// ) >out.txt 2>err.txt
 [ $? = 1 ] || fail "ulimit -f report: exit not 1: $(cat err.txt)"
-grep -q "big/report.md" err.txt || fail "ulimit -f report: 'big/report.md' not named: $(cat err.txt)"
+grep -q "error: --report big/[a-z_]*\.svg: cannot write: File too large" err.txt ||
+  fail "ulimit -f report: the file in big/ not named: $(cat err.txt)"
 grep -q 'tmp\.' err.txt && fail "ulimit -f report: a stage is named: $(cat err.txt)"
 grep -q "File too large" err.txt || fail "ulimit -f report: no reason: $(cat err.txt)"
 ( ulimit -f 4; exec "$PF" simulate --input in.csv --output big.csv ) >out.txt 2>err.txt

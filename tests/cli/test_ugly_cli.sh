@@ -6,6 +6,12 @@
 # or a negative number is a usage error with the range, not a silent wrap). A metric that
 # no varied parameter moves (every normalised sensitivity exactly 0: the command sits at
 # the valve's limit on a constant out-of-range angle) is said so, not "X matters most".
+# A report whose SVG cannot be written whole (over the file-size limit: PLplot's driver
+# ignores failed writes) fails with the reason and leaves nothing, instead of a "wrote"
+# over cut plots. An output in a missing directory says the directory does not exist; an
+# input that is a directory says so (not "read error"); an angle column in the wrong unit
+# gets the question whether it is degrees or radians; a path through fewer than 3
+# distinct points is refused (any linkage "fits" it exactly).
 # Usage: bash test_ugly_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF="$1"; SRC="$2"
@@ -25,6 +31,29 @@ printf 'time_s,alpha1_deg\n0,170\n0.1,170\n' >flat.csv
 expect 0 "" -- "$PF" sensitivity --input flat.csv --threads 1
 grep -q "rmse_N does not move with any varied parameter" out.txt || fail "flat metric reading: $(grep reading out.txt)"
 grep -q "matters most for rmse_N\|dominates rmse_N" out.txt && fail "a constant metric ranked: $(grep reading out.txt)"
+
+cp "$SRC/datasets/steps.csv" in.csv
+# the report's first SVG is ~900 kB, report.md 5 kB: with 300 kB the SVG write fails
+( ulimit -f 300; exec "$PF" simulate --input in.csv --report rep ) >out.txt 2>err.txt
+rc=$?
+[ $rc = 1 ] || fail "cut SVG: exit $rc (expected 1): $(cat err.txt)"
+grep -q "rep/force_time.svg: cannot write: File too large" err.txt || fail "cut SVG: message: $(cat err.txt)"
+grep -q "wrote" err.txt && fail "cut SVG: reported as written: $(cat err.txt)"
+[ -e rep ] && fail "cut SVG: rep/ left behind: $(ls rep)"
+no_temps "cut SVG"
+expect 1 "--output nodir/o.csv: cannot be created: the directory 'nodir' does not exist" -- \
+  "$PF" simulate --input in.csv --output nodir/o.csv
+mkdir adir
+expect 1 "adir: is a directory, expected a CSV file" -- "$PF" simulate --input adir --output o.csv
+expect 1 "adir: is a directory, expected a parameter file (.ini)" -- "$PF" params --params adir
+printf 'time_s,alpha1_rad\n0,20\n0.5,30\n1,40\n' >degrees.csv
+expect 1 "read as degrees every value would be inside it; is the column alpha1_deg?" -- \
+  "$PF" simulate --input degrees.csv --output o.csv
+printf 'time_s,alpha1_deg\n0,0.35\n0.5,0.5\n1,0.7\n' >radians.csv
+expect 1 "is the column alpha1_rad?" -- "$PF" simulate --input radians.csv --output o.csv
+printf 'x,y\n1,2\n1,2\n3,4\n1,2\n3,4\n' >two.csv
+expect 1 "two.csv: need at least 3 distinct points (the 5 rows hold 2)" -- "$PF" synthesize path --points two.csv --summary s.csv
+[ -e o.csv ] || [ -e s.csv ] && fail "a refused input wrote output"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
 echo "all ugly-input checks passed"

@@ -327,7 +327,7 @@ static void test_trace_write(void) {
   CHECK_STR_CONTAINS(err.msg, "atomic_out.txt: writing failed");
   CHECK(count_files("atomic_out.txt") == 0);
   CHECK(pf_trace_write("no_such_dir/t.csv", &tr, 0, NULL, NULL, &err) == PF_ERR_IO);
-  CHECK_STR_CONTAINS(err.msg, "no_such_dir/t.csv: cannot create a temporary file next to it: No such file");
+  CHECK_STR_CONTAINS(err.msg, "no_such_dir/t.csv: cannot be created: the directory 'no_such_dir' does not exist");
   /* an existing file is replaced only on success */
   write_file("atomic_keep.csv", "old\n", 4);
   cols[0][5] = NAN;
