@@ -241,7 +241,8 @@ int cli_sim_cancel(double t_s, void *user);
 pf_outset *cli_outputs_begin(const cli_ctx *c);
 /* Registers an input so that no output may be the same file. */
 int cli_outputs_input(const cli_ctx *c, pf_outset *os, const char *opt, const char *path);
-/* Stage path to write output file `path` (option opt) to, or NULL. */
+/* Stage path to write output file `path` (option opt) to, or NULL. "-" (standard output
+ * by convention) is refused with a message, here and in cli_outputs_dir. */
 const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, const char *path);
 /* Staging directory for the output directory `dir`, or NULL. */
 const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, const char *dir);

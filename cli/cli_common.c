@@ -534,9 +534,17 @@ int cli_outputs_input(const cli_ctx *c, pf_outset *os, const char *opt, const ch
   return cli_error(c, "%s %s", opt, err.msg);
 }
 
+/* "-" is standard output by convention; as a name it would make a file called "-". */
+static int refuse_dash(const cli_ctx *c, const char *opt, const char *path) {
+  if (!path || strcmp(path, "-")) return 0;
+  cli_error(c, "%s -: writing to standard output is not supported; give a file or directory name", opt);
+  return 1;
+}
+
 const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, const char *path) {
   pf_error err;
   const char *stage = NULL;
+  if (refuse_dash(c, opt, path)) return NULL;
   if (pf_outset_file(os, path, &stage, &err) != PF_OK) {
     cli_error(c, "%s %s", opt, err.msg);
     return NULL;
@@ -547,6 +555,7 @@ const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, c
 const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, const char *dir) {
   pf_error err;
   const char *stage = NULL;
+  if (refuse_dash(c, opt, dir)) return NULL;
   if (pf_outset_dir(os, dir, &stage, &err) != PF_OK) {
     cli_error(c, "%s %s", opt, err.msg);
     return NULL;

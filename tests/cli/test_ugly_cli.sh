@@ -11,7 +11,8 @@
 # over cut plots. An output in a missing directory says the directory does not exist; an
 # input that is a directory says so (not "read error"); an angle column in the wrong unit
 # gets the question whether it is degrees or radians; a path through fewer than 3
-# distinct points is refused (any linkage "fits" it exactly).
+# distinct points is refused (any linkage "fits" it exactly); "-" as an output name
+# (standard output by convention) is refused, not made a file called "-".
 # Usage: bash test_ugly_cli.sh PAMFINGER SOURCE_DIR   (run in a scratch directory)
 set -u
 PF="$1"; SRC="$2"
@@ -53,6 +54,9 @@ printf 'time_s,alpha1_deg\n0,0.35\n0.5,0.5\n1,0.7\n' >radians.csv
 expect 1 "is the column alpha1_rad?" -- "$PF" simulate --input radians.csv --output o.csv
 printf 'x,y\n1,2\n1,2\n3,4\n1,2\n3,4\n' >two.csv
 expect 1 "two.csv: need at least 3 distinct points (the 5 rows hold 2)" -- "$PF" synthesize path --points two.csv --summary s.csv
+expect 1 "--output -: writing to standard output is not supported" -- "$PF" simulate --input in.csv --output -
+expect 1 "--report -: writing to standard output is not supported" -- "$PF" simulate --input in.csv --report -
+[ -e - ] && fail "a file or directory named '-' was made"
 [ -e o.csv ] || [ -e s.csv ] && fail "a refused input wrote output"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
