@@ -301,7 +301,8 @@ int cmd_demo(int argc, char **argv, pf_outset *outer) {
     cli_error(&c, "%s exists and is not the index of an earlier demo (it does not start with "
                   "'# pamfinger demo'): refusing to overwrite it; give another --out DIR", idx);
   else if (mkdir(out, 0777) != 0 && errno != EEXIST)
-    cli_error(&c, "cannot create %s: %s", out, strerror(errno));
+    cli_error(&c, "--out %s: cannot create the directory: %s%s", out, strerror(errno),
+              errno == ENOENT ? " (its parent directory does not exist)" : ""); /* strerror keeps errno */
   else if ((d.os = cli_outputs_begin(&c)) && (idx_st = cli_outputs_file(&c, d.os, "--out", idx)))
     rc = CLI_OK;
   if (out_new && cli_exists(out)) d.made[d.nmade++] = (char *)out; /* removed again on failure */

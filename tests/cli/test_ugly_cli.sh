@@ -57,6 +57,8 @@ expect 1 "two.csv: need at least 3 distinct points (the 5 rows hold 2)" -- "$PF"
 expect 1 "--output -: writing to standard output is not supported" -- "$PF" simulate --input in.csv --output -
 expect 1 "--report -: writing to standard output is not supported" -- "$PF" simulate --input in.csv --report -
 [ -e - ] && fail "a file or directory named '-' was made"
+expect 1 "--out nodir/sub: cannot create the directory: No such file or directory (its parent directory does not exist)" -- \
+  "$PF" demo --out nodir/sub --data "$SRC/datasets"
 [ -e o.csv ] || [ -e s.csv ] && fail "a refused input wrote output"
 
 [ "$fails" = 0 ] || { echo "$fails failure(s)"; exit 1; }
