@@ -37,7 +37,7 @@ expect 1 "'notadir' exists and is not a directory" -- "$PF" simulate --input in.
 [ "$(cat t.csv)" = keep ] || fail "t.csv changed by a failed run"
 expect 1 "not a directory" -- "$PF" simulate --input in.csv --output new.csv --report notadir/sub
 [ -e new.csv ] && fail "new.csv created by a failed run"
-expect 1 "No such file or directory" -- "$PF" simulate --input in.csv --output nodir/x.csv --report rep1
+expect 1 "--output nodir/x.csv: cannot be created: the directory 'nodir' does not exist" -- "$PF" simulate --input in.csv --output nodir/x.csv --report rep1
 [ -e rep1 ] && fail "rep1 created by a failed run"
 # a simulation failure (bad parameter for this input) after the outputs were checked
 expect 1 "" -- "$PF" simulate --input in.csv --output t.csv --report rep2 --set solver.max_steps=1
