@@ -4,7 +4,10 @@
  */
 #include "cli.h"
 #include "pf_clock.h"
+#include "pf_file.h"
+#include "pf_math.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
 #include <limits.h>
@@ -140,11 +143,18 @@ static int apply_sets(const cli_ctx *c, const cli_sets *sets, pf_params *p, pf_p
   return CLI_OK;
 }
 
+/* 1 if path names a directory (an input given as a directory is said so, not "read error"). */
+static int is_dir(const char *path) {
+  struct stat st;
+  return path && stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
 int cli_load_params(const cli_ctx *c, const char *file, const cli_sets *sets, pf_params *p,
                     pf_param_origins *o) {
   pf_error err;
   pf_default_params(p);
   if (o) pf_origins_init(o);
+  if (file && is_dir(file)) return cli_error(c, "%s: is a directory, expected a parameter file (.ini)", file);
   if (file && pf_params_load(file, p, o, &err) != PF_OK) return cli_error(c, "%s", err.msg);
   if (apply_sets(c, sets, p, o) != CLI_OK) return CLI_FAIL;
   if (pf_params_validate(p, &err) != PF_OK) return cli_error(c, "%s", err.msg);
@@ -186,6 +196,7 @@ int cli_apply_run_meta(const cli_ctx *c, const pf_run_data *run, const cli_sets 
 int cli_read_run(const cli_ctx *c, const char *path, const char *columns, const cli_sets *sets,
                  pf_params *p, pf_param_origins *o, pf_run_data *run) {
   pf_error err;
+  if (is_dir(path)) return cli_error(c, "%s: is a directory, expected a CSV file", path); /* not "read error" */
   if (pf_run_read_columns(path, columns, run, &err) != PF_OK) return cli_error(c, "%s", err.msg);
   if (p && cli_apply_run_meta(c, run, sets, p, o) != CLI_OK) {
     pf_run_free(run);
@@ -260,14 +271,36 @@ int cli_exists(const char *path) {
 
 /* ---------------------------------------------------------------- strict option values */
 
-int cli_parse_long(const cli_ctx *c, const char *opt, const char *text, long lo, long hi, long *out) {
+/* A blank at either end of an option's value: strtol and strtod skip leading blanks, so
+ * "--seed ' 5'" would be taken as 5 (a quoting slip in a script, seen as another value). */
+int cli_edge_space(const char *text) {
+  const size_t n = text ? strlen(text) : 0;
+  return n && (isspace((unsigned char)text[0]) || isspace((unsigned char)text[n - 1]));
+}
+
+
+/* The one reader of whole numbers in option values: decimal digits with an optional sign,
+ * nothing before or after, no overflow, in [lo, hi]. 1 if it is one. */
+static int whole_number(const char *text, long long lo, long long hi, long long *out) {
+  if (!text || !text[0] || cli_edge_space(text)) return 0;
   char *end = NULL;
   errno = 0;
-  const long v = text ? strtol(text, &end, 10) : 0;
-  if (!text || end == text || *end || errno == ERANGE || v < lo || v > hi)
-    return cli_usage_error(c, "%s '%s': expected a whole number from %ld to %ld", opt,
-                           text ? text : "", lo, hi);
+  const long long v = strtoll(text, &end, 10);
+  if (end == text || *end || errno == ERANGE || v < lo || v > hi) return 0;
   *out = v;
+  return 1;
+}
+
+/* "OPT 'TEXT': expected a whole number from LO to HI" (with why a blank is refused). */
+static int whole_number_error(const cli_ctx *c, const char *opt, const char *text, long long lo, long long hi) {
+  return cli_usage_error(c, "%s '%s': expected a whole number from %lld to %lld%s", opt, text ? text : "", lo,
+                         hi, cli_edge_space(text) ? " (without spaces around it)" : "");
+}
+
+int cli_parse_long(const cli_ctx *c, const char *opt, const char *text, long lo, long hi, long *out) {
+  long long v = 0;
+  if (!whole_number(text, lo, hi, &v)) return whole_number_error(c, opt, text, lo, hi);
+  *out = (long)v;
   return CLI_OK;
 }
 
@@ -275,6 +308,13 @@ int cli_parse_int(const cli_ctx *c, const char *opt, const char *text, int lo, i
   long v = 0;
   if (cli_parse_long(c, opt, text, lo, hi, &v) != CLI_OK) return CLI_USAGE;
   *out = (int)v;
+  return CLI_OK;
+}
+
+int cli_parse_seed(const cli_ctx *c, const char *opt, const char *text, unsigned long *out) {
+  long long v = 0;
+  if (!whole_number(text, 0, CLI_SEED_MAX, &v)) return whole_number_error(c, opt, text, 0, CLI_SEED_MAX);
+  *out = (unsigned long)v;
   return CLI_OK;
 }
 
@@ -300,11 +340,14 @@ static int in_range(double v, double lo, double hi, int flags) {
   return 1;
 }
 
+/* The one reader of numbers in option values (also each field of a list): the whole text
+ * is a finite decimal number, no blank before or after it, no overflow. */
 static int strict_double(const char *text, double *v) {
   char *end = NULL;
   errno = 0;
-  *v = text ? pf_strtod_decimal(text, &end) : NAN;
-  return text && end != text && !*end && errno != ERANGE && isfinite(*v);
+  if (!text || cli_edge_space(text)) return 0;
+  *v = pf_strtod_decimal(text, &end);
+  return end != text && !*end && errno != ERANGE && isfinite(*v);
 }
 
 int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double lo, double hi,
@@ -313,7 +356,8 @@ int cli_parse_double(const cli_ctx *c, const char *opt, const char *text, double
   if (!strict_double(text, &v) || !in_range(v, lo, hi, flags)) {
     char r[80];
     range_text(lo, hi, flags, r, sizeof r);
-    return cli_usage_error(c, "%s '%s': expected a finite number in %s", opt, text ? text : "", r);
+    return cli_usage_error(c, "%s '%s': expected a finite number in %s%s", opt, text ? text : "", r,
+                           cli_edge_space(text) ? " (without spaces around it)" : "");
   }
   *out = v;
   return CLI_OK;
@@ -340,7 +384,10 @@ int cli_parse_numbers(const cli_ctx *c, const char *opt, const char *text, char 
   if (ok) return CLI_OK;
   char r[80];
   range_text(lo, hi, flags, r, sizeof r);
-  return cli_usage_error(c, "%s '%s': expected %s, finite numbers in %s", opt, text ? text : "", form, r);
+  int blank = 0;
+  for (const char *q = text; q && *q && !blank; q++) blank = isspace((unsigned char)*q);
+  return cli_usage_error(c, "%s '%s': expected %s, finite numbers in %s%s", opt, text ? text : "", form, r,
+                         blank ? " (without spaces)" : "");
 }
 
 void cli_warn_vref_range(const cli_ctx *c, const char *path, const pf_run_data *run, const pf_params *p) {
@@ -487,9 +534,17 @@ int cli_outputs_input(const cli_ctx *c, pf_outset *os, const char *opt, const ch
   return cli_error(c, "%s %s", opt, err.msg);
 }
 
+/* "-" is standard output by convention; as a name it would make a file called "-". */
+static int refuse_dash(const cli_ctx *c, const char *opt, const char *path) {
+  if (!path || strcmp(path, "-")) return 0;
+  cli_error(c, "%s -: writing to standard output is not supported; give a file or directory name", opt);
+  return 1;
+}
+
 const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, const char *path) {
   pf_error err;
   const char *stage = NULL;
+  if (refuse_dash(c, opt, path)) return NULL;
   if (pf_outset_file(os, path, &stage, &err) != PF_OK) {
     cli_error(c, "%s %s", opt, err.msg);
     return NULL;
@@ -500,6 +555,7 @@ const char *cli_outputs_file(const cli_ctx *c, pf_outset *os, const char *opt, c
 const char *cli_outputs_dir(const cli_ctx *c, pf_outset *os, const char *opt, const char *dir) {
   pf_error err;
   const char *stage = NULL;
+  if (refuse_dash(c, opt, dir)) return NULL;
   if (pf_outset_dir(os, dir, &stage, &err) != PF_OK) {
     cli_error(c, "%s %s", opt, err.msg);
     return NULL;
@@ -522,4 +578,49 @@ int cli_outputs_end(const cli_ctx *c, pf_outset *os, int rc) {
   }
   pf_outset_destroy(os);
   return cli_exit_code(rc);
+}
+
+int cli_output_error(const cli_ctx *c, const pf_outset *os, const char *opt, const char *path,
+                     const pf_error *err) {
+  char msg[PF_ERRMSG_LEN + 256];
+  snprintf(msg, sizeof msg, "%s", err && err->msg[0] ? err->msg : "cannot write");
+  pf_outset_unstage(os, msg, sizeof msg);
+  if (!path) return cli_error(c, "%s%s%s", opt ? opt : "", opt ? " " : "", msg);
+  char *name = pf_path_join("", path); /* tidied copy */
+  const size_t ln = name ? strlen(name) : 0;
+  /* "x: cannot write: ..." or "rep/report.md: ..." already names the output */
+  const int named = ln && strncmp(msg, name, ln) == 0 && (msg[ln] == ':' || (msg[ln] == '/' && strcmp(name, "/")));
+  free(name);
+  if (named) return cli_error(c, "%s %s", opt, msg);
+  return cli_error(c, "%s %s: %s", opt, path, msg);
+}
+
+void cli_wrote(const cli_ctx *c, const char *dir, const char *name, const char *name2) {
+  char *a = name ? pf_path_join(dir, name) : pf_path_join("", dir);
+  char *b = name2 ? pf_path_join(dir, name2) : NULL;
+  if (b) cli_info(c, "wrote %s and %s", a ? a : dir, b);
+  else cli_info(c, "wrote %s", a ? a : dir);
+  free(a);
+  free(b);
+}
+
+void cli_angle_hint(const pf_run_data *run, const pf_params *p, char *buf, size_t len) {
+  if (!len) return;
+  buf[0] = '\0';
+  const double lo = p->linkage.alpha_min, hi = p->linkage.alpha_max, d2r = PF_PI / 180;
+  size_t first = run->n;
+  int as_deg = run->n > 0, as_rad = run->n > 0; /* every value inside in the other unit */
+  for (size_t i = 0; i < run->n; i++) {
+    const double a = run->alpha1_rad[i];
+    if ((a < lo || a > hi) && first == run->n) first = i;
+    as_deg = as_deg && a * d2r >= lo && a * d2r <= hi;
+    as_rad = as_rad && a / d2r >= lo && a / d2r <= hi;
+  }
+  if (first == run->n) return;
+  snprintf(buf, len, "; the input angle leaves the working range [%.6g, %.6g] deg (linkage.alpha_min, "
+                     "linkage.alpha_max) at t = %.6g s (alpha1 = %.6g deg)%s",
+           lo / d2r, hi / d2r, run->time_s[first], run->alpha1_rad[first] / d2r,
+           as_deg   ? ": read as degrees every value would be inside it; is the column alpha1_deg?"
+           : as_rad ? ": read as radians every value would be inside it; is the column alpha1_rad?"
+                    : "");
 }
