@@ -324,14 +324,6 @@ pf_status pf__geo_dirs(const pf_model *m, pf_sim *s, double a1, int need_rate) {
   return PF_OK;
 }
 
-pf_status pf__geo_dirs_at(ctx *c, const lin *L, int need_rate) {
-  const pf_status st = c->s->ngeo ? pf__geo_dirs(c->m, c->s, L->a1, need_rate) : PF_OK;
-  if (st != PF_OK) {
-    c->err_t = L->t; c->err_a1 = L->a1; c->err_l = NAN; c->err_what = st;
-  }
-  return st;
-}
-
 pf_status pf__sens_rhs(ctx *c, lin *L, const double *S, double *dS) {
   pf__linearize(c->m, L);
   const pf_status st = pf__geo_dirs_at(c, L, c->m->p.muscle.volume_change);

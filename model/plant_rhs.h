@@ -52,10 +52,7 @@ static inline __attribute__((always_inline)) int kin_at(ctx *c, const pf_geo *ge
   }
   pf_kin kk;
   const int st = pf__kin(c->m, a1, &kk, NULL);
-  if (st != PF_OK) {
-    c->err_t = t; c->err_a1 = a1; c->err_what = st;
-    return st;
-  }
+  if (__builtin_expect(st != PF_OK, 0)) return pf__fail_at(c, t, a1, NAN, st);
   k->kF = kk.kF; k->kW1 = kk.kW1; k->l5 = kk.l5;
   pf_kin d;
   if (want_rate && pf__kin_deriv(c->m, a1, &d)) k->dl5_da = d.l5;
@@ -158,10 +155,7 @@ static inline void record_alg(const ctx *c, double t, double a1, double rate, co
 }
 
 /* The domain error of a muscle length outside (0, h). */
-static inline int domain_err(ctx *c, double t, double a1, double l) {
-  c->err_t = t; c->err_a1 = a1; c->err_l = l; c->err_what = PF_ERR_DOMAIN;
-  return PF_ERR_DOMAIN;
-}
+static inline int domain_err(ctx *c, double t, double a1, double l) { return pf__fail_at(c, t, a1, l, PF_ERR_DOMAIN); }
 
 /* The outputs (no state derivative) at input sample k into L: a1, the kinematics and a
  * replayed command are the sample's own values, not the interpolants'. */

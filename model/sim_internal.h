@@ -282,6 +282,13 @@ typedef struct ctx {
   int slide; /* sliding along a valve limit (slide.c): -1 V_min, +1 V_max, 0 not */
 } ctx;
 
+/* Records a failure of the right-hand side in c (the time, the angle, the muscle length l:
+ * NAN where it has none, and the status what, for the run's message) and returns what. */
+static inline int pf__fail_at(ctx *c, double t, double a1, double l, int what) {
+  c->err_t = t; c->err_a1 = a1; c->err_l = l; c->err_what = what;
+  return what;
+}
+
 /* The sliding mode of the anti-windup switch (slide.c; docs/model.md section 5), for
  * the integrator; the side is c->slide. pf__slide_eval: the right-hand side (and the
  * sensitivities', and with g != NULL the switching functions, whose g[2], g[3] are
@@ -329,9 +336,15 @@ void pf__tangents(const ctx *c, const lin *L, const double *restrict S, double *
 /* The geometric directions of the SP_GEO parameters at a1 (closed form, central
  * differences) into s->gd. PF_OK or PF_ERR_ASSEMBLY / PF_ERR_DOMAIN. */
 pf_status pf__geo_dirs(const pf_model *m, pf_sim *s, double a1, int need_rate);
-/* pf__geo_dirs at the point L of c's run; a failure is recorded in c (err_t, err_a1 and
- * err_what, as every failure of the right-hand side) and returned. */
-pf_status pf__geo_dirs_at(ctx *c, const lin *L, int need_rate);
+/* pf__geo_dirs at the point L of c's run (nothing without SP_GEO parameters); a failure
+ * is recorded in c (pf__fail_at, as every failure of the right-hand side) and returned.
+ * Inline: the outputs call it at every sample. */
+static inline pf_status pf__geo_dirs_at(ctx *c, const lin *L, int need_rate) {
+  if (!c->s->ngeo) return PF_OK;
+  const pf_status st = pf__geo_dirs(c->m, c->s, L->a1, need_rate);
+  if (__builtin_expect(st == PF_OK, 1)) return PF_OK;
+  return (pf_status)pf__fail_at(c, L->t, L->a1, NAN, st);
+}
 /* dS/dt for every sensitivity at the point L just evaluated by pf__plant: linearises L,
  * the geometric directions (pf__geo_dirs_at), the tangents. Shared by the integrator's
  * right-hand side and the sliding mode's (slide.c). PF_OK or pf__geo_dirs's status. */

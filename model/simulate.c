@@ -452,10 +452,8 @@ static int store_sens(ctx *c, size_t k, lin *L, const double *S) {
   const size_t nm = s->nmax, np1 = (size_t)s->np + 1;
   double *F = s->sens, *PM = s->sens + np1 * nm, *P1 = s->sens + 2 * np1 * nm;
   pf__linearize(c->m, L);
-  if (s->ngeo && pf__geo_dirs(c->m, s, s->a1[k], 0) != PF_OK) {
-    c->err_t = s->t[k]; c->err_a1 = s->a1[k]; c->err_l = NAN; c->err_what = PF_ERR_ASSEMBLY;
-    return PF_ERR_ASSEMBLY;
-  }
+  const pf_status st = pf__geo_dirs_at(c, L, 0); /* L is at the sample: t[k], a1[k] */
+  if (st != PF_OK) return st;
   double dF[PF_SENS_MAX];
   pf__tangents(c, L, S, NULL, dF);
   for (int j = 0; j < s->np; j++) {
@@ -1044,10 +1042,7 @@ static int sim_init(ctx *c, rk_run *R, pf_error *err) {
   if (R->nS) {
     memset(R->S, 0, sizeof(double) * (size_t)R->nS);
     pf__linearize(c->m, &L);
-    if (s->ngeo && pf__geo_dirs(c->m, s, s->a1[0], 0) != PF_OK) {
-      c->err_t = s->t[0]; c->err_a1 = s->a1[0]; c->err_l = NAN; c->err_what = PF_ERR_ASSEMBLY;
-      return fail_msg(c, err);
-    }
+    if (pf__geo_dirs_at(c, &L, 0) != PF_OK) return fail_msg(c, err);
     for (int j = 0; j < s->np; j++) {
       double *Sj = R->S + NY * j, de;
       const sp_id id = s->sp[j].id;
@@ -1459,8 +1454,7 @@ pf_status pf__sim_rhs(const pf_model *m, pf_sim *s, double t, const double *y, d
     pf__tangent(&c, &L, SP_NONE, NULL, e, col, NULL);
     for (int i = 0; i < NY; i++) J[i * NY + k] = col[i];
   }
-  if (s->ngeo && pf__geo_dirs(m, s, L.a1, m->p.muscle.volume_change) != PF_OK)
-    return pf_seterr(err, PF_ERR_ASSEMBLY, "geometric directions failed");
+  if (pf__geo_dirs_at(&c, &L, m->p.muscle.volume_change) != PF_OK) return fail_msg(&c, err);
   for (int j = 0; j < s->np && fth; j++)
     pf__tangent(&c, &L, s->sp[j].id, s->sp[j].id == SP_GEO ? &s->gd[j] : NULL, NULL, fth + NY * j, NULL);
   return PF_OK;
