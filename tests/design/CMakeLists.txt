@@ -13,9 +13,10 @@ if(TARGET pf_identify)
   target_link_libraries(test_design_goal PRIVATE pf_identify m)
   target_include_directories(test_design_goal PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   add_test(NAME test_design_goal COMMAND test_design_goal)
-  # under ASan+UBSan the design's simulations run 3-5x slower (57 s of CPU in Release alone);
-  # in Release 300 s was too little on the shared 2-core machine at a load of 9-12 (every
-  # landing between 17:30 and 17:55 UTC on 2026-12-15 timed out here, at 300.2 s), so the
-  # same 900 s: a timeout is a hang detector, not a speed test (bench/ measures speed)
+  # since its design runs 200 evaluations (not the default 800; see the test's comment) it
+  # needs 16-18 s of CPU in Release and 82 s under ASan+UBSan (57 s and 283 s before);
+  # 900 s in both: at a load of 9-12 on the shared 2-core machine 300 s was too little for
+  # the old budget (every landing between 17:30 and 17:55 UTC on 2026-12-15 timed out here,
+  # at 300.2 s). A timeout is a hang detector, not a speed test (bench/ measures speed)
   set_tests_properties(test_design_goal PROPERTIES TIMEOUT 900)
 endif()
