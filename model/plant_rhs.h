@@ -183,48 +183,21 @@ static inline __attribute__((always_inline)) v2d tseg_pair(const pf_tseg *T, int
   return T->q[0][c] + dx * (T->q[1][c] + dx * (T->q[2][c] + dx * T->q[3][c]));
 }
 
-/* The right-hand side at (t, y): dy (may be NULL: outputs only), the NG switching functions
- * into g (may be NULL; with dy only) and, when L != NULL, the record of everything used
- * (pf__plant, for the sensitivities). pf__plant and pf__rhs (L = NULL: the compiler drops
- * the record) are this one function, so both give the same numbers; fl = rhs_flags (a
- * constant in the integrator's stages). geo supplies the a1-only part at a sample time
- * (NULL: from the segment's time cubic, or the interpolant and kin_at). */
-static inline __attribute__((always_inline)) int plant_core(ctx *c, const int fl, double t, const double *y,
-                                                            double *dy, double *g, const pf_geo *geo,
-                                                            lin *L) {
+/* plant_core's part after the a1-only quantities (a1, k, A0, dFmu, iV; q when L or on the
+ * a1 path): the chain, the record, the state derivative. cubic: a constant at each call
+ * (1: the time cubic's values, no volume change term), so that the cubic path carries no
+ * test of the a1 path's options. */
+static inline __attribute__((always_inline)) int plant_tail(ctx *c, const int fl, const int cubic, double t,
+                                                            const double *y, double *dy, double *g, lin *L,
+                                                            double a1, double rate, const kin_pt *k,
+                                                            const chain_pt *q, double A0, double dFmu,
+                                                            double iV) {
   const pf_model *m = c->m;
   const pf_params *p = &m->p;
   pf_sim *s = c->s;
-  double rate = 0.0, a1, A0, dFmu, iV;
-  kin_pt k;
-  chain_pt q;
-  int cubic = 0;
-  if (s->tseg_use && !geo) { /* the segment's time cubic (tseg_use implies no volume change) */
-    double tc;
-    const size_t i = pf__seg_at(s, t, &tc);
-    if (s->tseg_ok[i]) {
-      const pf_tseg *T = &s->tseg[i];
-      const double dx = tc - s->t[i];
-      const v2d v0 = tseg_pair(T, TS_A1, dx), v1 = tseg_pair(T, TS_KW1, dx), v2 = tseg_pair(T, TS_DFMU, dx);
-      a1 = v0[0]; k.kF = v0[1]; k.kW1 = v1[0]; A0 = v1[1]; dFmu = v2[0]; iV = v2[1];
-      k.dl5_da = 0.0;
-      if (L) { /* the record's lengths (no domain check here: tseg_fill bounded l) */
-        k.l5 = tseg_pair(T, TS_L5, dx)[0];
-        if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
-      }
-      cubic = 1;
-    }
-  }
-  if (!cubic) {
-    a1 = pf__input_a1(s, p->input.interp, t, dy && p->muscle.volume_change ? &rate : NULL);
-    const int st = kin_at(c, geo, t, a1, dy && p->muscle.volume_change, &k);
-    if (st != PF_OK) return st;
-    if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
-    A0 = q.A0; dFmu = q.dFmu; iV = q.iV;
-  }
   alg_pt A;
-  alg_at(c, fl, a1, k.kF, k.kW1, A0, dFmu, y, (fl & RF_VREF) ? pf__input_vref(s, t) : 0.0, &A);
-  if (L) record_alg(c, t, a1, rate, &k, &q, &A, y, L);
+  alg_at(c, fl, a1, k->kF, k->kW1, A0, dFmu, y, (fl & RF_VREF) ? pf__input_vref(s, t) : 0.0, &A);
+  if (L) record_alg(c, t, a1, rate, k, q, &A, y, L);
   if (!dy) return PF_OK;
   c->nrhs++;
   dy[0] = y[1];
@@ -240,7 +213,7 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, const int fl
   }
   const int vc = !cubic && p->muscle.volume_change;
   double dV_dt = 0.0;
-  if (vc) dV_dt = pf__muscle_dV_dl(&m->mk, q.l) * k.dl5_da * rate; /* dV/dl dl/da1 da1/dt */
+  if (vc) dV_dt = pf__muscle_dV_dl(&m->mk, q->l) * k->dl5_da * rate; /* dV/dl dl/da1 da1/dt */
   dy[2] = pf__pressure_rate_iv(m->RT, vc, G, iV, y[2], dV_dt);
   int active = 0; /* z_I integrates: closed loop, not frozen at a valve limit */
   if (!(fl & RF_VREF)) {
@@ -258,6 +231,44 @@ static inline __attribute__((always_inline)) int plant_core(ctx *c, const int fl
     L->active = active;
   }
   return PF_OK;
+}
+
+/* The right-hand side at (t, y): dy (may be NULL: outputs only), the NG switching functions
+ * into g (may be NULL; with dy only) and, when L != NULL, the record of everything used
+ * (pf__plant, for the sensitivities). pf__plant and pf__rhs (L = NULL: the compiler drops
+ * the record) are this one function, so both give the same numbers; fl = rhs_flags (a
+ * constant in the integrator's stages). geo supplies the a1-only part at a sample time
+ * (NULL: from the segment's time cubic, or the interpolant and kin_at). */
+static inline __attribute__((always_inline)) int plant_core(ctx *c, const int fl, double t, const double *y,
+                                                            double *dy, double *g, const pf_geo *geo,
+                                                            lin *L) {
+  const pf_model *m = c->m;
+  const pf_params *p = &m->p;
+  pf_sim *s = c->s;
+  double rate = 0.0;
+  kin_pt k;
+  chain_pt q;
+  if (s->tseg_use && !geo) { /* the segment's time cubic (tseg_use implies no volume change) */
+    double tc;
+    const size_t i = pf__seg_at(s, t, &tc);
+    if (s->tseg_ok[i]) {
+      const pf_tseg *T = &s->tseg[i];
+      const double dx = tc - s->t[i];
+      const v2d v0 = tseg_pair(T, TS_A1, dx), v1 = tseg_pair(T, TS_KW1, dx), v2 = tseg_pair(T, TS_DFMU, dx);
+      k.kF = v0[1]; k.kW1 = v1[0];
+      if (L) { /* the record's lengths (no domain check here: tseg_fill bounded l) */
+        k.dl5_da = 0.0;
+        k.l5 = tseg_pair(T, TS_L5, dx)[0];
+        if (!chain_at(m, k.l5, &q)) return domain_err(c, t, v0[0], q.l);
+      }
+      return plant_tail(c, fl, 1, t, y, dy, g, L, v0[0], rate, &k, &q, v1[1], v2[0], v2[1]);
+    }
+  }
+  const double a1 = pf__input_a1(s, p->input.interp, t, dy && p->muscle.volume_change ? &rate : NULL);
+  const int st = kin_at(c, geo, t, a1, dy && p->muscle.volume_change, &k);
+  if (st != PF_OK) return st;
+  if (!chain_at(m, k.l5, &q)) return domain_err(c, t, a1, q.l);
+  return plant_tail(c, fl, 0, t, y, dy, g, L, a1, rate, &k, &q, q.A0, q.dFmu, q.iV);
 }
 
 /* Outputs and state derivative at (t, y) with the record L (see plant_core). dy and g may

@@ -348,10 +348,11 @@ static inline size_t pf__seg_at(pf_sim *s, double t, double *tc) {
       *tc = t;
       return i;
     }
-    const size_t last = s->n - 2;
     const double u = t > s->tn ? s->tn : t;
     *tc = u;
-    while (i < last && u > T[i + 1]) i++;
+    /* no bound test: T[n - 1] = tn >= u stops the search at segment n - 2 at the latest
+     * (and a NaN u at once) */
+    while (u > T[i + 1]) i++;
     s->seg = i;
     return i;
   }

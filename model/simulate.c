@@ -1358,6 +1358,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
    * sample: steps end on the samples instead of straddling them. */
   const int knots = s->has_vref || p->input.interp == PF_INTERP_LINEAR;
   size_t kt = 0; /* the next turn of the input (pf_sim.turn) */
+  double t_turn = -INFINITY; /* its time, once found (next_turn) */
   const double tend_tol = 1e-12 * fabs(tend);
   const double hmin_run = max2(hmin_at(s->t[0]), hmin_at(tend)); /* the largest hmin_at of the run */
   /* every pass of the loop counts one of steps, rejected, kinks: attempts is their sum */
@@ -1368,7 +1369,8 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
                        R->t, max_steps);
     if (R->t + R->h > tend || tend - (R->t + R->h) < tend_tol) R->h = tend - R->t;
     double h_knot = 0.0; /* the step planned before it was cut at a sample (0: not cut) */
-    const double t_cut = knots ? s->t[next] : next_turn(s, R->t, &kt);
+    if (!knots && !(t_turn > R->t)) t_turn = next_turn(s, R->t, &kt); /* the first turn after R->t */
+    const double t_cut = knots ? s->t[next] : t_turn;
     if (R->t + R->h > t_cut) {
       h_knot = R->h;
       R->h = t_cut - R->t;
