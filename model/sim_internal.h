@@ -72,8 +72,36 @@ typedef struct pf_samp {
  * over the segment stays inside (0, h), so that the right-hand side can skip the domain
  * check; else (a wide segment, a sharp bend of a1(t), no derivatives, a muscle length
  * near 0 or h) the right-hand side takes the a1 path. Functions of the input, the
- * linkage (through pf_geo), input.interp and the muscle and spring parameters: keyed on
- * pf_params.input, .muscle and .spring, compared whole, with a valid geometry. */
+ * linkage (through pf_geo), input.interp and the muscle and spring parameters, filled in
+ * the two levels below. */
+/* The time cubics are filled in two levels, so that a new muscle or spring parameter set
+ * (every simulation of a fit of E or n_i) refills only what it changes:
+ * - the kinematic level (pf_tkin per segment, and the a1, kF, kW1, l5 columns of pf_tseg):
+ *   functions of the input, the linkage (through pf_geo) and input.interp; keyed on
+ *   pf_params.input, compared whole, with a valid geometry;
+ * - the muscle level (pf_tnode per sample, the A0, dF_mu/dp, 1/V columns and tseg_ok):
+ *   functions of that and of the muscle and spring parameters; keyed on pf_params.muscle
+ *   and .spring, compared whole, with a valid kinematic level.
+ * A segment's midpoint test and the muscle length's bound read both: the kinematic level
+ * keeps what it can compute alone (the interpolant's slopes, l5 on the a1 path at the
+ * midpoint, the deviations of kF, kW1, l5 there, the bound of l5's excursion), the
+ * muscle level compares them with the tolerances, which depend on which samples lie in
+ * the muscle's domain. */
+typedef struct pf_tkin {
+  double r0, r1; /* da1/dt of the interpolant at the segment's two ends (0 when herm = 2) */
+  double e8, ih; /* h / 8 and 1 / h, h the segment's length */
+  double l5m;    /* l5 at the midpoint on the a1 path (the a1-Hermite; herm = 1) */
+  double B;      /* bound of |l5 - l5_i| over the segment (0 when herm = 2) */
+  double dev[3]; /* |a1 path - cubic in t| of kF, kW1, l5 at the midpoint (herm = 1) */
+  int herm;      /* pf_geo.herm of the segment: 1 or 2 can keep a cubic */
+} pf_tkin;
+/* Per sample, the muscle level's node: A0, dF_mu/dp, 1/V there (chain_at of the cached l5)
+ * and their a1-derivatives, the muscle length, and whether it is inside (0, h). */
+typedef struct pf_tnode {
+  double v[3], d[3], l;
+  int ok;
+} pf_tnode;
+
 /* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
  * each lane does the scalar operations in the same order, so the results are the same. */
 typedef double v2d __attribute__((vector_size(16)));
@@ -169,9 +197,13 @@ struct pf_sim {
   size_t geo_outside;               /* first sample outside [alpha_min, alpha_max], n if none */
   pf_tseg *tseg;                    /* per-segment time cubics (n - 1 entries) */
   unsigned char *tseg_ok;           /* and whether each is used */
-  int tseg_valid;                   /* 0 after any change of the geometry cache */
-  struct pf_input_params tseg_key;  /* its key, with: */
-  struct pf_muscle_params tseg_km;
+  pf_tkin *tkin;                    /* their kinematic level (n - 1 entries) */
+  pf_tnode *tnode;                  /* the muscle level's nodes (n entries) */
+  int tkin_valid;                   /* 0 after any change of the geometry cache */
+  struct pf_input_params tkin_key;  /* its key */
+  double tkin_mx[3];                /* max |kF|, |kW1|, |l5| over the samples */
+  int tseg_valid;                   /* the muscle level: 0 after a kinematic refill */
+  struct pf_muscle_params tseg_km;  /* its key, with: */
   struct pf_spring_params tseg_ks;
   int rhs_fl;                       /* this run's specialisation of the right-hand side
                                        (plant_rhs.h rhs_flags, set with the cubics) */

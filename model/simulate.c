@@ -499,9 +499,11 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->samp = malloc(n_max * sizeof(pf_samp));
     s->tseg = malloc(n_max * sizeof(pf_tseg));
     s->tseg_ok = malloc(n_max);
+    s->tkin = malloc(n_max * sizeof(pf_tkin));
+    s->tnode = malloc(n_max * sizeof(pf_tnode));
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->tkin || !s->tnode || !s->buf) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -518,7 +520,7 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->buf); free(s->guard_F);
+  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->tkin); free(s->tnode); free(s->buf); free(s->guard_F);
   free(s);
 }
 
@@ -609,6 +611,7 @@ static void geo_segments(pf_sim *s) {
     tr->theta1_rad[i] = g->th1; tr->theta2_rad[i] = g->th2; tr->beta_rad[i] = g->beta;
   }
   s->samp_valid = 0;
+  s->tkin_valid = 0;
   s->tseg_valid = 0;
   for (size_t i = 0; i + 1 < s->n; i++) {
     pf_geo *g = &s->geo[i];
@@ -725,139 +728,193 @@ static int fail_msg(const ctx *c, pf_error *err) {
   }
 }
 
-/* The values of the time cubics' columns (TS_*) at sample i from the geometry cache, the
- * a1 path's own numbers there (kin_at's cached values, chain_at), and their analytic
- * a1-derivatives into d (when the cache has them). 0 when the muscle length is outside
- * (0, h) there; *l receives it. */
-static int tseg_node(const pf_model *m, const pf_sim *s, size_t i, double v[TS_NQ], double d[TS_NQ], double *l) {
-  const pf_geo *g = &s->geo[i];
-  for (int j = 0; j < TS_NQ; j++) v[j] = d[j] = 0.0;
-  chain_pt q;
-  const int ok = chain_at(m, g->l5, &q);
-  *l = q.l;
-  if (!ok) return 0;
-  v[TS_A1] = s->a1[i]; v[TS_KF] = g->kF; v[TS_KW1] = g->kW1; v[TS_A0] = q.A0;
-  v[TS_DFMU] = q.dFmu; v[TS_IV] = q.iV; v[TS_L5] = g->l5;
-  if (g->dstate != 1) return 1;
-  /* dl/dl5 = 1 (l = l0 - l5max - C_att1 + l5), dFs/dl5 = -k_m, d(1/V)/dl = -V'/V^2 */
-  double dd;
-  const double dF0 = pf__muscle_terms_dl(&m->mk, q.l, &dd);
-  d[TS_A1] = 1.0; d[TS_KF] = g->dkF; d[TS_KW1] = g->dkW1;
-  d[TS_A0] = (dF0 + m->p.spring.k_m) * g->dl5;
-  d[TS_DFMU] = dd * g->dl5;
-  d[TS_IV] = -pf__muscle_dV_dl(&m->mk, q.l) * q.iV * q.iV * g->dl5;
-  d[TS_L5] = g->dl5;
-  return 1;
+/* The cubic Hermite in dx = t - t_i (pf_tseg's column) of one quantity on a segment of
+ * 1 / h = ih, from its values v0, v1 and a1-derivatives d0, d1 at the two samples and the
+ * interpolant's slopes r0, r1 there, into c[j] (of dx^j); herm = 2 (a1 does not move:
+ * r0 = r1 = 0, v1 = v0) gives the sample's value. */
+static inline void herm_t(double v0, double d0, double v1, double d1, double r0, double r1, double ih,
+                          int herm, double c[4]) {
+  const double m0 = d0 * r0, m1 = d1 * r1, sl = herm == 2 ? 0.0 : (v1 - v0) * ih;
+  c[0] = v0;
+  c[1] = m0;
+  c[2] = (3 * sl - 2 * m0 - m1) * ih;
+  c[3] = (m0 + m1 - 2 * sl) * ih * ih;
 }
 
-/* The muscle length's range over segment i on the a1 path lies inside (0, h) with a
- * margin: |th| <= T over the segment (the interpolant's coefficients bound a1 - a1_i), so
- * |l5 - l5_i| <= sum_j |pc_j| T^(j+1) (the a1-Hermite of l5, l = l5 + const). */
-static int tseg_l_inside(const pf_model *m, const pf_sim *s, int interp, size_t i, double l) {
-  const pf_geo *g = &s->geo[i];
-  const double h = s->t[i + 1] - s->t[i], mu = m->p.muscle.h, margin = 1e-6 * mu;
-  double B = 0.0;
-  if (g->herm == 1) {
-    const double da = interp == PF_INTERP_LINEAR
-                          ? fabs(s->a1[i + 1] - s->a1[i])
-                          : h * (fabs(s->cc[i]) + h * (fabs(s->cb[i]) + h * fabs(s->ca[i])));
-    const double T = da * fabs(g->inv_da);
-    B = T * (fabs(g->pc[2][0]) + T * (fabs(g->pc[2][1]) + T * fabs(g->pc[2][2])));
-  }
-  return l - B > margin && l + B < mu - margin;
+/* That cubic at the segment's midpoint, (v0 + v1) / 2 + h (m0 - m1) / 8 (e8 = h / 8). Both
+ * interpolants (it and the a1 path) match the values and the time derivatives at the two
+ * ends, so their difference has a double zero at each end and its size shows there. */
+static inline double mid_t(double v0, double d0, double v1, double d1, double r0, double r1, double e8) {
+  return 0.5 * (v0 + v1) + e8 * (d0 * r0 - d1 * r1);
 }
 
-/* The time cubic of segment i (pf_tseg) into T from the node values v, a1-derivatives d
- * (tseg_node) and muscle length l0 of its two samples; returns ok: 0 where it does not
- * reproduce the a1 path within tol[] at the segment's midpoint, or the muscle length may
- * leave (0, h) on it (tseg_l_inside). T is written last (it may hold the nodes). */
-static int tseg_fill(const pf_model *m, const pf_sim *s, int interp, size_t i, const double tol[TS_NQ],
-                     const double *v0, const double *d0, double l0, const double *v1, const double *d1,
-                     pf_tseg *T) {
-  const pf_geo *g = &s->geo[i];
-  if (g->herm != 1 && g->herm != 2) return 0;
-  if (!tseg_l_inside(m, s, interp, i, l0)) return 0;
+static void tseg_put(pf_tseg *T, int col, const double c[4]) {
+  for (int j = 0; j < 4; j++) pf__tseg_set(T, j, col, c[j]);
+}
+
+/* The kinematic level of the time cubics (sim_internal.h) for segment i: pf_tkin and the
+ * a1, kF, kW1, l5 columns of its pf_tseg, from the geometry cache (the a1 path's own
+ * numbers at the samples, pf_geo, and at the midpoint, its a1-Hermite) and the input's
+ * interpolant. Segments that cannot keep a cubic (herm 0) get only their herm. */
+static void tkin_seg(pf_sim *s, int interp, size_t i) {
+  static const int col[3] = {TS_KF, TS_KW1, TS_L5};
+  const pf_geo *g = &s->geo[i], *g1 = g + 1;
+  pf_tkin *K = &s->tkin[i];
+  K->herm = g->herm;
+  if (g->herm != 1 && g->herm != 2) return;
   const double h = s->t[i + 1] - s->t[i];
-  double r0 = 0.0, r1 = 0.0; /* the interpolant's slopes at the two ends of the segment */
+  K->e8 = 0.125 * h;
+  K->ih = 1.0 / h;
+  const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g1->kF, g1->kW1, g1->l5};
+  double d0[3] = {0.0, 0.0, 0.0}, d1[3] = {0.0, 0.0, 0.0};
+  if (g->dstate == 1) { d0[0] = g->dkF; d0[1] = g->dkW1; d0[2] = g->dl5; }
+  if (g1->dstate == 1) { d1[0] = g1->dkF; d1[1] = g1->dkW1; d1[2] = g1->dl5; }
+  double r0 = 0.0, r1 = 0.0, B = 0.0;
   if (g->herm == 1) {
-    /* both interpolants match the values and the time derivatives at the two ends, so
-     * their difference has a double zero at each end and its size shows at the
-     * midpoint, where the cubic in t is (v0 + v1) / 2 + h (m0 - m1) / 8 */
     pf__input_a1_seg(s, interp, i, 0.0, &r0);
     pf__input_a1_seg(s, interp, i, h, &r1);
     const double th = (pf__input_a1_seg(s, interp, i, 0.5 * h, NULL) - s->a1[i]) * g->inv_da;
-    double va[TS_NQ];
-    va[TS_KF] = g->kF + th * (g->pc[0][0] + th * (g->pc[0][1] + th * g->pc[0][2]));
-    va[TS_KW1] = g->kW1 + th * (g->pc[1][0] + th * (g->pc[1][1] + th * g->pc[1][2]));
-    va[TS_L5] = g->l5 + th * (g->pc[2][0] + th * (g->pc[2][1] + th * g->pc[2][2]));
-    chain_pt q;
-    if (!chain_at(m, va[TS_L5], &q)) return 0;
-    va[TS_A0] = q.A0; va[TS_DFMU] = q.dFmu; va[TS_IV] = q.iV;
-    for (int j = TS_KF; j <= TS_L5; j++) {
-      const double vt = 0.5 * (v0[j] + v1[j]) + 0.125 * h * (d0[j] * r0 - d1[j] * r1);
-      if (!(fabs(va[j] - vt) <= tol[j])) return 0;
+    double va[3];
+    for (int q = 0; q < 3; q++) {
+      va[q] = v0[q] + th * (g->pc[q][0] + th * (g->pc[q][1] + th * g->pc[q][2]));
+      K->dev[q] = fabs(va[q] - mid_t(v0[q], d0[q], v1[q], d1[q], r0, r1, K->e8));
     }
+    K->l5m = va[2];
+    /* |th| <= T over the segment (the interpolant's coefficients bound a1 - a1_i), so
+     * |l5 - l5_i| <= sum_j |pc_j| T^(j+1) (the a1-Hermite of l5) */
+    const double da = interp == PF_INTERP_LINEAR
+                          ? fabs(s->a1[i + 1] - s->a1[i])
+                          : h * (fabs(s->cc[i]) + h * (fabs(s->cb[i]) + h * fabs(s->ca[i])));
+    const double Tb = da * fabs(g->inv_da);
+    B = Tb * (fabs(g->pc[2][0]) + Tb * (fabs(g->pc[2][1]) + Tb * fabs(g->pc[2][2])));
   }
-  /* herm = 2: a1 does not move (r0 = r1 = 0, v1 = v0), the sample's values */
-  double c[4][TS_NQ] = {{0}}; /* the coefficients, then copied row by row */
-  c[0][TS_A1] = s->a1[i];
+  K->r0 = r0;
+  K->r1 = r1;
+  K->B = B;
+  pf_tseg *T = &s->tseg[i];
+  double c[4] = {s->a1[i], 0.0, 0.0, 0.0}; /* a1: the interpolant's own polynomial */
   if (interp == PF_INTERP_LINEAR) {
-    c[1][TS_A1] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
+    c[1] = (s->a1[i + 1] - s->a1[i]) / h; /* pf__input_a1_seg's slope */
   } else {
-    c[1][TS_A1] = s->cc[i]; c[2][TS_A1] = s->cb[i]; c[3][TS_A1] = s->ca[i];
+    c[1] = s->cc[i]; c[2] = s->cb[i]; c[3] = s->ca[i];
   }
-  const double ih = 1.0 / h;
-  for (int j = TS_KF; j <= TS_L5; j++) {
-    const double m0 = d0[j] * r0, m1 = d1[j] * r1, sl = g->herm == 2 ? 0.0 : (v1[j] - v0[j]) * ih;
-    c[0][j] = v0[j];
-    c[1][j] = m0;
-    c[2][j] = (3 * sl - 2 * m0 - m1) * ih;
-    c[3][j] = (m0 + m1 - 2 * sl) * ih * ih;
+  tseg_put(T, TS_A1, c);
+  for (int q = 0; q < 3; q++) {
+    herm_t(v0[q], d0[q], v1[q], d1[q], r0, r1, K->ih, g->herm, c);
+    tseg_put(T, col[q], c);
   }
-  _Static_assert(sizeof c == sizeof T->q, "pf_tseg rows are the TS_NQ columns in order");
-  memcpy(T->q, c, sizeof c);
+  const double z[4] = {0.0, 0.0, 0.0, 0.0};
+  tseg_put(T, TS_SPARE, z);
+}
+
+/* The kinematic level for the whole input, and the largest |kF|, |kW1|, |l5| over it. */
+static void fill_tkin(pf_sim *s, int interp) {
+  double mx[3] = {0.0, 0.0, 0.0};
+  for (size_t i = 0; i < s->n; i++) {
+    const pf_geo *g = &s->geo[i];
+    const double v[3] = {g->kF, g->kW1, g->l5};
+    for (int q = 0; q < 3; q++) mx[q] = fabs(v[q]) > mx[q] ? fabs(v[q]) : mx[q]; /* inline: fmax is a call */
+  }
+  memcpy(s->tkin_mx, mx, sizeof mx);
+  for (size_t i = 0; i + 1 < s->n; i++) tkin_seg(s, interp, i);
+}
+
+/* The muscle level's node at sample i (pf_tnode): A0, dF_mu/dp and 1/V there, the a1 path's
+ * own numbers (chain_at of the cached l5), and their analytic a1-derivatives (when the
+ * geometry cache has them). */
+static void tmus_node(const pf_model *m, const pf_geo *g, pf_tnode *N) {
+  chain_pt q;
+  N->ok = chain_at(m, g->l5, &q);
+  N->l = q.l;
+  for (int j = 0; j < 3; j++) N->v[j] = N->d[j] = 0.0;
+  if (!N->ok) return;
+  N->v[0] = q.A0; N->v[1] = q.dFmu; N->v[2] = q.iV;
+  if (g->dstate != 1) return;
+  /* dl/dl5 = 1 (l = l0 - l5max - C_att1 + l5), dFs/dl5 = -k_m, d(1/V)/dl = -V'/V^2 */
+  double dd;
+  const double dF0 = pf__muscle_terms_dl(&m->mk, q.l, &dd);
+  N->d[0] = (dF0 + m->p.spring.k_m) * g->dl5;
+  N->d[1] = dd * g->dl5;
+  N->d[2] = -pf__muscle_dV_dl(&m->mk, q.l) * q.iV * q.iV * g->dl5;
+}
+
+/* The muscle level of segment i: whether it keeps its cubic (its flag in tseg_ok), and if
+ * so the A0, dF_mu/dp, 1/V columns of T. It keeps it when both samples' muscle lengths are
+ * inside (0, h), a bound of the muscle length over it stays 1e-6 h inside (0, h) (the
+ * cubic path has no domain check), and each column agrees at the midpoint with the a1
+ * path it replaces (the a1-Hermite of kF, kW1, l5, then chain_at) within tol[] (kF, kW1,
+ * l5, A0, dF_mu/dp, 1/V). */
+static int tmus_seg(const pf_model *m, const pf_tkin *K, const pf_tnode *N0, const pf_tnode *N1,
+                    const double tol[6], pf_tseg *T) {
+  static const int col[3] = {TS_A0, TS_DFMU, TS_IV};
+  const double mu = m->p.muscle.h, margin = 1e-6 * mu;
+  if (!N0->ok || !N1->ok || (K->herm != 1 && K->herm != 2)) return 0;
+  if (!(N0->l - K->B > margin && N0->l + K->B < mu - margin)) return 0;
+  if (K->herm == 1) {
+    for (int q = 0; q < 3; q++)
+      if (!(K->dev[q] <= tol[q])) return 0;
+    chain_pt q;
+    if (!chain_at(m, K->l5m, &q)) return 0;
+    const double va[3] = {q.A0, q.dFmu, q.iV};
+    for (int j = 0; j < 3; j++)
+      if (!(fabs(va[j] - mid_t(N0->v[j], N0->d[j], N1->v[j], N1->d[j], K->r0, K->r1, K->e8)) <= tol[3 + j]))
+        return 0;
+  }
+  for (int j = 0; j < 3; j++) {
+    double c[4];
+    herm_t(N0->v[j], N0->d[j], N1->v[j], N1->d[j], K->r0, K->r1, K->ih, K->herm, c);
+    tseg_put(T, col[j], c);
+  }
   return 1;
 }
 
-/* The time cubics (pf_tseg) for this run, unless they are valid for this input rule and
- * these muscle and spring parameters, whether the right-hand side uses them (not with
- * the closed-form kinematics, a test hook, and not with the volume change, whose rate
- * term takes dl5/da1 and da1/dt from the a1 path), and the run's rhs_flags. */
+/* The muscle level for the whole input over a valid kinematic level. The tolerances are
+ * PF_TSEG_REL of each quantity's largest magnitude over the samples whose muscle length
+ * is inside (0, h). */
+static void fill_tmus(const pf_model *m, pf_sim *s) {
+  double mx[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  int all = 1;
+  for (size_t i = 0; i < s->n; i++) {
+    pf_tnode *N = &s->tnode[i];
+    tmus_node(m, &s->geo[i], N);
+    all &= N->ok;
+    for (int q = 0; q < 3 && N->ok; q++) mx[3 + q] = fabs(N->v[q]) > mx[3 + q] ? fabs(N->v[q]) : mx[3 + q];
+  }
+  if (all) {
+    memcpy(mx, s->tkin_mx, sizeof s->tkin_mx);
+  } else {
+    for (size_t i = 0; i < s->n; i++) {
+      const pf_geo *g = &s->geo[i];
+      const double v[3] = {g->kF, g->kW1, g->l5};
+      for (int q = 0; q < 3 && s->tnode[i].ok; q++) mx[q] = fabs(v[q]) > mx[q] ? fabs(v[q]) : mx[q];
+    }
+  }
+  double tol[6];
+  for (int q = 0; q < 6; q++) tol[q] = PF_TSEG_REL * mx[q];
+  for (size_t i = 0; i + 1 < s->n; i++)
+    s->tseg_ok[i] = (unsigned char)tmus_seg(m, &s->tkin[i], &s->tnode[i], &s->tnode[i + 1], tol, &s->tseg[i]);
+}
+
+/* The time cubics (pf_tseg) for this run, each level unless it is valid for its key (the
+ * kinematic one for this input rule, the muscle one for these muscle and spring
+ * parameters), whether the right-hand side uses them (not with the closed-form
+ * kinematics, a test hook, and not with the volume change, whose rate term takes dl5/da1
+ * and da1/dt from the a1 path), and the run's rhs_flags. */
 static void fill_tseg(const pf_model *m, pf_sim *s) {
   const pf_params *p = &m->p;
   s->rhs_fl = rhs_flags(m, s);
   s->tseg_use = !s->exact_kin && !p->muscle.volume_change;
-  if (!s->tseg_use || (s->tseg_valid && memcmp(&s->tseg_key, &p->input, sizeof s->tseg_key) == 0 &&
-                       memcmp(&s->tseg_km, &p->muscle, sizeof s->tseg_km) == 0 &&
-                       memcmp(&s->tseg_ks, &p->spring, sizeof s->tseg_ks) == 0))
+  if (!s->tseg_use) return;
+  if (!s->tkin_valid || memcmp(&s->tkin_key, &p->input, sizeof s->tkin_key) != 0) {
+    s->tseg_valid = 0; /* the muscle level reads this one */
+    fill_tkin(s, p->input.interp);
+    memcpy(&s->tkin_key, &p->input, sizeof s->tkin_key);
+    s->tkin_valid = 1;
+  }
+  if (s->tseg_valid && memcmp(&s->tseg_km, &p->muscle, sizeof s->tseg_km) == 0 &&
+      memcmp(&s->tseg_ks, &p->spring, sizeof s->tseg_ks) == 0)
     return;
-  /* Each sample's node once: its values, derivatives and muscle length parked in its own
-   * entry (q[0], q[1], q[2] lane 0; n_max entries, so sample n - 1 has one too) and its
-   * flag in tseg_ok, then the segments in order (segment i overwrites entry i only after
-   * reading it, and entry i + 1 is read before its own segment). */
-  double mx[TS_NQ] = {0};
-  for (size_t i = 0; i < s->n; i++) {
-    double v[TS_NQ], d[TS_NQ], l;
-    pf_tseg *T = &s->tseg[i];
-    s->tseg_ok[i] = (unsigned char)tseg_node(m, s, i, v, d, &l);
-    if (!s->tseg_ok[i]) continue; /* its segments take the a1 path */
-    memcpy(T->q[0], v, sizeof T->q[0]); /* a row of pairs is the TS_NQ columns in order */
-    memcpy(T->q[1], d, sizeof T->q[1]);
-    pf__tseg_set(T, 2, 0, l);
-    for (int q = 0; q < TS_NQ; q++) mx[q] = fabs(v[q]) > mx[q] ? fabs(v[q]) : mx[q]; /* inline: fmax is a call */
-  }
-  double tol[TS_NQ];
-  for (int q = 0; q < TS_NQ; q++) tol[q] = PF_TSEG_REL * mx[q];
-  for (size_t i = 0; i + 1 < s->n; i++) {
-    double v0[TS_NQ], d0[TS_NQ], v1[TS_NQ], d1[TS_NQ];
-    const pf_tseg *A = &s->tseg[i], *B = &s->tseg[i + 1];
-    memcpy(v0, A->q[0], sizeof v0); memcpy(d0, A->q[1], sizeof d0);
-    memcpy(v1, B->q[0], sizeof v1); memcpy(d1, B->q[1], sizeof d1);
-    const int ok = s->tseg_ok[i] && s->tseg_ok[i + 1];
-    s->tseg_ok[i] = (unsigned char)(ok && tseg_fill(m, s, p->input.interp, i, tol, v0, d0, pf__tseg_c(A, 2, 0),
-                                                    v1, d1, &s->tseg[i]));
-  }
-  memcpy(&s->tseg_key, &p->input, sizeof s->tseg_key);
+  fill_tmus(m, s);
   memcpy(&s->tseg_km, &p->muscle, sizeof s->tseg_km);
   memcpy(&s->tseg_ks, &p->spring, sizeof s->tseg_ks);
   s->tseg_valid = 1;

@@ -7,7 +7,9 @@
  * or the same error) to a fresh workspace, and that going back to the nominal model
  * reproduces the first nominal run bit for bit, also after a linkage whose cache refill
  * fails half-way (it assembles only part of the input), and that a new input on the
- * reused workspace gives a fresh workspace's trace. It also checks that the change was seen
+ * reused workspace gives a fresh workspace's trace; and a chain of models that changes
+ * the time cubics' kinematic cache level, their muscle level or both from one run to the
+ * next (test_levels). It also checks that the change was seen
  * at all (the force trace moved) for every entry that can affect the simulation.
  *
  * pf_sim_set_input_near (an encoder-size change of the angles, the geometry carried over
@@ -162,6 +164,59 @@ static void test_input_near(const pf_params *p0, pf_sim *ref, const result *nom)
   free(exact.cols);
 }
 
+/* Model k of the chain in test_levels. Against the one before, each changes the muscle
+ * level of the time cubics (a muscle or spring entry), the kinematic level (input.interp),
+ * both, or neither (Kp); 6 and 8 shorten the muscle so that its length leaves (0, h) on
+ * part of the input (the tolerances then come from the samples inside it; the run fails). */
+static int level_model(const pf_params *p0, int k, double l0_short, pf_params *p) {
+  static const char what[] = "EEmkkKD-DE"; /* E, n_i (m), k_m, Kp, Domain, - nominal */
+  if (k >= (int)sizeof what - 1) return 0;
+  *p = *p0;
+  if ((k >= 1 && k <= 3) || k == 8) p->input.interp = PF_INTERP_LINEAR;
+  switch (what[k]) {
+  case 'E': p->muscle.E *= 1.01; break;
+  case 'm': p->muscle.n_i *= 1.002; break;
+  case 'k': p->spring.k_m *= 1.05; break;
+  case 'K': p->controller.Kp *= 1.01; break;
+  case 'D': p->muscle.l0 = l0_short; break;
+  default: break;
+  }
+  return 1;
+}
+
+/* The time cubics' two cache levels (model/sim_internal.h: the kinematic one keyed on
+ * pf_params.input, the muscle one on .muscle and .spring): a chain of models on one
+ * workspace (level_model), every run bit-identical to a fresh workspace's. */
+static void test_levels(const pf_params *p0, pf_sim *s, const result *nom, result *reused, result *fresh) {
+  pf_error err;
+  pf_sim *sf = pf_sim_create(N, &err);
+  CHECK(sf != NULL);
+  const int cs = 11; /* stroke_m: the muscle length is l0 - stroke */
+  CHECK(strcmp(pf_trace_colname(cs), "stroke_m") == 0);
+  double smin = INFINITY, smax = -INFINITY;
+  for (int i = 0; i < N; i++) {
+    smin = fmin(smin, nom->cols[(size_t)cs * N + i]);
+    smax = fmax(smax, nom->cols[(size_t)cs * N + i]);
+  }
+  const double l0_short = 0.5 * (smin + smax); /* l <= 0 where the stroke is above it */
+  pf_params p;
+  int k, failed = 0;
+  for (k = 0; level_model(p0, k, l0_short, &p); k++) {
+    CHECK(pf_sim_set_input(sf, N, T, A, NULL, &err) == PF_OK);
+    simulate(&p, s, reused);
+    simulate(&p, sf, fresh);
+    if (!same(reused, fresh)) fprintf(stderr, "levels: model %d: reused workspace differs from a fresh one\n", k);
+    CHECK(same(reused, fresh));
+    failed += reused->status == PF_ERR_DOMAIN;
+  }
+  printf("levels: %d models chained on one workspace, %d of them outside the muscle's domain, all bit-identical\n",
+         k, failed);
+  CHECK(failed == 2);
+  simulate(p0, s, reused);
+  CHECK(same(reused, nom));
+  pf_sim_destroy(sf);
+}
+
 int main(void) {
   make_input();
   pf_params p0;
@@ -221,6 +276,7 @@ int main(void) {
   CHECK_STR_CONTAINS(reused.msg, "cannot be assembled");
   simulate(&p0, s, &nom2);
   CHECK(same(&nom, &nom2));
+  test_levels(&p0, s, &nom, &reused, &fresh);
   /* a new input on the reused workspace (other angles and times): every trace column,
    * also those written with the caches rather than per run (time, alpha1, l5, stroke,
    * angles), is that of a fresh workspace */
