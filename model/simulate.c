@@ -231,41 +231,53 @@ static inline v2d v2_min(v2d a, v2d b) {
 #endif
 }
 
+/* The state the outputs at sample k read (p1, P_mu, z_I, z_D; not q1): p1 into its trace
+ * column, the others into the workspace's ys. */
+static inline __attribute__((always_inline)) void put_state(pf_sim *s, size_t k, double p1, double Pmu,
+                                                            double zI, double zD) {
+  s->tr.p1_Pa[k] = p1;
+  s->ys.Pmu[k] = Pmu;
+  s->ys.zI[k] = zI;
+  s->ys.zD[k] = zD;
+}
+
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
  * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
  * c3 = h f0 + h f1 - 2 d, d = y1 - y0 (the interpolant of dense(), in the form that costs
- * least per sample: the coefficients once per step; components 0-3 in two pairs). */
-typedef struct herm5 {
-  v2d y0[2], c1[2], c2[2], c3[2]; /* components 0-1 and 2-3 */
-  double y04, c14, c24, c34;      /* component 4 */
-} herm5;
+ * least per sample: the coefficients once per step), for the components the outputs read
+ * (all but q1), in two pairs: (P_mu, z_I) and (p1, z_D). */
+typedef struct herm4 {
+  v2d y0[2], c1[2], c2[2], c3[2];
+} herm4;
+
+static inline v2d v2_pair(const double *x, int i, int j) { return (v2d){x[i], x[j]}; }
 
 static inline __attribute__((always_inline)) void hermite_coeffs(double h, const double *restrict y0,
                                                                  const double *restrict y1,
                                                                  const double *restrict f0,
-                                                                 const double *restrict f1, herm5 *H) {
+                                                                 const double *restrict f1, herm4 *H) {
   for (int j = 0; j < 2; j++) {
-    const v2d a = v2_ld(y0 + 2 * j), d = v2_ld(y1 + 2 * j) - a;
-    const v2d hf0 = h * v2_ld(f0 + 2 * j), hf1 = h * v2_ld(f1 + 2 * j);
+    const v2d a = j ? v2_pair(y0, 0, 4) : v2_ld(y0 + 2), d = (j ? v2_pair(y1, 0, 4) : v2_ld(y1 + 2)) - a;
+    const v2d hf0 = h * (j ? v2_pair(f0, 0, 4) : v2_ld(f0 + 2)), hf1 = h * (j ? v2_pair(f1, 0, 4) : v2_ld(f1 + 2));
     H->y0[j] = a;
     H->c1[j] = hf0;
     H->c2[j] = 3 * d - 2 * hf0 - hf1;
     H->c3[j] = hf0 + hf1 - 2 * d;
   }
-  const double d = y1[4] - y0[4], hf0 = h * f0[4], hf1 = h * f1[4];
-  H->y04 = y0[4];
-  H->c14 = hf0;
-  H->c24 = 3 * d - 2 * hf0 - hf1;
-  H->c34 = hf0 + hf1 - 2 * d;
 }
 
-/* The state at th from hermite_coeffs. */
-static inline __attribute__((always_inline)) void hermite_state(double th, const herm5 *H, double *restrict out) {
-  for (int j = 0; j < 2; j++) {
-    const v2d v = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
-    memcpy(out + 2 * j, &v, sizeof v);
-  }
-  out[4] = H->y04 + th * (H->c14 + th * (H->c24 + th * H->c34));
+/* Component i of the same interpolant, by itself (the same numbers as a lane of
+ * hermite_coeffs and hermite_put). */
+static inline double hermite_comp(double th, double h, double y0, double y1, double f0, double f1) {
+  const double d = y1 - y0, hf0 = h * f0, hf1 = h * f1;
+  return y0 + th * (hf0 + th * ((3 * d - 2 * hf0 - hf1) + th * (hf0 + hf1 - 2 * d)));
+}
+
+/* The state at th from hermite_coeffs, into sample k (put_state). */
+static inline __attribute__((always_inline)) void hermite_put(double th, const herm4 *H, pf_sim *s, size_t k) {
+  v2d v[2];
+  for (int j = 0; j < 2; j++) v[j] = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
+  put_state(s, k, v[1][0], v[0][0], v[0][1], v[1][1]);
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -302,6 +314,11 @@ static int near_valve_limit(const double *g0, const double *g1) {
   if (g0[2] * g1[2] < 0.0 || g0[3] * g1[3] < 0.0) return 2; /* crossed */
   return fabs(g1[2]) <= fabs(g1[2] - g0[2]) || fabs(g1[3]) <= fabs(g1[3] - g0[3]);
 }
+
+/* The smallest step at time t: about 45 ulp of t; a step across the anti-windup switch
+ * (z_I's rate jumps there) must be shorter than atol_zI / |e|, a few 1e-13 s at
+ * rtol = atol = 1e-10. */
+static inline double hmin_at(double t) { return 1e-14 * max2(1.0, fabs(t)); }
 
 /* en^(-1/3) for en in (0, 1e10]: a bit-level first guess (within 4 %) refined by two
  * Newton steps (relative error below 2e-5; the step factor needs a few digits, and cbrt
@@ -496,14 +513,23 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->cc = malloc(n_max * sizeof(double));
     s->turn = malloc(n_max * sizeof(size_t));
     s->geo = malloc(n_max * sizeof(pf_geo));
-    s->samp = malloc(n_max * sizeof(pf_samp));
+    s->samp_buf = malloc(6 * n_max * sizeof(double));
+    if (s->samp_buf) {
+      double **cols[] = {&s->samp.kF, &s->samp.kW1, &s->samp.Fmu0, &s->samp.dFmu, &s->samp.A0, &s->samp.l};
+      for (int c = 0; c < 6; c++) *cols[c] = s->samp_buf + (size_t)c * n_max;
+    }
     s->tseg = malloc(n_max * sizeof(pf_tseg));
     s->tseg_ok = malloc(n_max);
     s->tkin = malloc(n_max * sizeof(pf_tkin));
     s->tnode = malloc(n_max * sizeof(pf_tnode));
     s->buf = malloc(n_max * (size_t)nc * sizeof(double));
+    s->ys.Pmu = malloc(3 * n_max * sizeof(double));
+    s->ys.zI = s->ys.Pmu ? s->ys.Pmu + n_max : NULL;
+    s->ys.zD = s->ys.Pmu ? s->ys.Pmu + 2 * n_max : NULL;
+    s->held = calloc(n_max, 1);
   }
-  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp || !s->tseg || !s->tseg_ok || !s->tkin || !s->tnode || !s->buf) {
+  if (!s || !s->t || !s->a1 || !s->vref || !s->ca || !s->cb || !s->cc || !s->turn || !s->geo || !s->samp_buf ||
+      !s->tseg || !s->tseg_ok || !s->tkin || !s->tnode || !s->buf || !s->ys.Pmu || !s->held) {
     pf_sim_destroy(s);
     pf_seterr(err, PF_ERR_NOMEM, "out of memory for a simulation of %zu samples", n_max);
     return NULL;
@@ -520,7 +546,8 @@ void pf_sim_destroy(pf_sim *s) {
   if (!s) return;
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
-  free(s->geo); free(s->samp); free(s->tseg); free(s->tseg_ok); free(s->tkin); free(s->tnode); free(s->buf); free(s->guard_F);
+  free(s->geo); free(s->samp_buf); free(s->tseg); free(s->tseg_ok); free(s->tkin); free(s->tnode); free(s->buf);
+  free(s->ys.Pmu); free(s->held); free(s->guard_F);
   free(s);
 }
 
@@ -931,14 +958,14 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
   s->samp_bad = s->n;
   for (size_t i = 0; i < s->n; i++) {
     const pf_geo *g = &s->geo[i];
-    pf_samp *o = &s->samp[i];
+    pf_samp *o = &s->samp;
     chain_pt q;
-    o->kF = g->kF; o->kW1 = g->kW1;
+    o->kF[i] = g->kF; o->kW1[i] = g->kW1;
     if (chain_at(m, g->l5, &q)) {
-      o->Fmu0 = q.Fmu0; o->dFmu = q.dFmu; o->Fs = q.Fs;
+      o->Fmu0[i] = q.Fmu0; o->dFmu[i] = q.dFmu; o->A0[i] = q.A0;
     } else
-      o->Fmu0 = o->dFmu = o->Fs = NAN;
-    o->l = q.l;
+      o->Fmu0[i] = o->dFmu[i] = o->A0[i] = NAN;
+    o->l[i] = q.l;
     if (s->samp_bad == s->n && !pf__muscle_in_domain(p, q.l)) s->samp_bad = i;
     s->tr.stroke_m[i] = q.C_att;
   }
@@ -947,29 +974,106 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
   s->samp_valid = 1;
 }
 
-/* The trace columns that depend on the state at sample k, from the output cache: the same
- * numbers as pf__plant_sample. PF_OK or the domain error recorded in c. */
-static inline __attribute__((always_inline)) int store_out(ctx *c, size_t k, const double *y) {
-  pf_sim *s = c->s;
-  const pf_samp *o = &s->samp[k];
-  if (k == s->samp_bad) return domain_err(c, s->t[k], s->a1[k], o->l); /* the samples come in order */
-  alg_pt A;
-  alg_at(c, s->rhs_fl, s->a1[k], o->kF, o->kW1, o->Fmu0 - o->Fs, o->dFmu, y, s->has_vref ? s->vref[k] : 0.0, &A);
-  pf__trace_w *tr = &s->tr;
-  tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
-  tr->p1_Pa[k] = y[0]; tr->pmu_Pa[k] = A.pg;
-  tr->Fmu_N[k] = pf__muscle_at(o->Fmu0, o->dFmu, A.pg); tr->Fx_N[k] = A.Fx;
-  return PF_OK;
+/* The domain error of the first sample whose muscle length is outside (0, h). */
+static int samp_bad_err(ctx *c, pf_error *err) {
+  const pf_sim *s = c->s;
+  domain_err(c, s->t[s->samp_bad], s->a1[s->samp_bad], s->samp.l[s->samp_bad]);
+  return fail_msg(c, err);
 }
 
-/* The outputs at sample k and, with sensitivities, their sensitivities. */
+/* The state at sample k (put_state) and, with sensitivities, their sensitivities. */
 static int store(ctx *c, size_t k, const double *y, const double *S, pf_error *err) {
-  if (store_out(c, k, y) != PF_OK) return fail_msg(c, err);
+  put_state(c->s, k, y[0], y[2], y[3], y[4]);
   if (c->s->np) {
     lin L;
     if (pf__plant_sample(c, k, y, &L) != PF_OK || store_sens(c, k, &L, S) != PF_OK) return fail_msg(c, err);
   }
   return PF_OK;
+}
+
+/* outputs() for samples 0 to 2 floor(n / 2) - 1, two at a time: alg_at's chain (the
+ * outputs' part) with a sample in each lane, the same operations in the same order (the
+ * tendon's clip, the contact and the saturation as maxpd/minpd with alg_at's operand
+ * order, so the same NaN and signed-zero results; V_min < V_max); fl: rhs_flags, a
+ * constant at each call. Returns the first sample not done. tests/model/test_simulate.c
+ * compares every sample with pf__plant_sample. */
+static inline __attribute__((always_inline)) size_t outputs_pairs(const ctx *c, const int fl) {
+  pf_sim *s = c->s;
+  const pf_model *m = c->m;
+  const pf_params *p = &m->p;
+  pf__trace_w *tr = &s->tr;
+  const pf_samp *o = &s->samp;
+  const size_t n2 = s->n & ~(size_t)1;
+#define V2_SET1(x) ((v2d){(x), (x)})
+  const v2d zero = V2_SET1(m->zero), patm = V2_SET1(p->environment.p_atm), mg = V2_SET1(m->mg);
+  const v2d ac = V2_SET1(c->ac), Kobj = V2_SET1(p->object.K_obj), iTf = V2_SET1(m->inv_Tf);
+  const v2d Kp = V2_SET1(p->controller.Kp), Ki = V2_SET1(p->controller.Ki), Kd = V2_SET1(p->controller.Kd);
+  const v2d Vmin = V2_SET1(p->valve.V_min), Vmax = V2_SET1(p->valve.V_max), Fx_lo = V2_SET1(m->Fx_lo);
+#undef V2_SET1
+  /* the columns in locals: the vector stores may alias anything, the workspace's pointers too */
+  const double *restrict Pmu = s->ys.Pmu, *restrict zI = s->ys.zI, *restrict zD = s->ys.zD;
+  const double *restrict Fmu0 = o->Fmu0, *restrict dFmu = o->dFmu, *restrict A0 = o->A0;
+  const double *restrict kF = o->kF, *restrict kW1 = o->kW1, *restrict a1 = s->a1, *restrict vr = s->vref;
+  double *restrict oF = tr->F_N, *restrict oFref = tr->Fref_N, *restrict oe = tr->e_N;
+  double *restrict ov = tr->vref_V, *restrict opg = tr->pmu_Pa, *restrict oFmu = tr->Fmu_N;
+  double *restrict oFx = tr->Fx_N;
+  for (size_t k = 0; k < n2; k += 2) {
+    const v2d pg = v2_ld(Pmu + k) - patm, dF = v2_ld(dFmu + k);
+    const v2d Fx0 = v2_ld(A0 + k) + dF * pg;
+    const v2d Fx = v2_max(Fx_lo, Fx0); /* pf__tendon_clip_lo */
+    const v2d F = v2_ld(kF + k) * Fx + mg * v2_ld(kW1 + k);
+    const v2d dac = v2_ld(a1 + k) - ac;
+    const v2d Fref = Kobj * v2_max(dac, zero); /* zero < dac ? dac : zero */
+    const v2d e = Fref - F;
+    const v2d de = (e - v2_ld(zD + k)) * iTf;
+    v2d u = Kp * e;
+    if (fl & RF_PID) u += Ki * v2_ld(zI + k) + Kd * de;
+    const v2d vin = (fl & RF_VREF) ? v2_ld(vr + k) : u;
+    const v2d vref = v2_min(Vmax, v2_max(Vmin, vin)); /* sat_ordered */
+    const v2d Fmu = v2_ld(Fmu0 + k) + dF * pg; /* pf__muscle_at */
+    memcpy(oF + k, &F, sizeof F);
+    memcpy(oFref + k, &Fref, sizeof F);
+    memcpy(oe + k, &e, sizeof F);
+    memcpy(ov + k, &vref, sizeof F);
+    memcpy(opg + k, &pg, sizeof F);
+    memcpy(oFmu + k, &Fmu, sizeof F);
+    memcpy(oFx + k, &Fx, sizeof F);
+  }
+  return n2;
+}
+
+/* The trace columns that depend on the state, at every sample, from the state the run
+ * stored (put_state) and the output cache: the same numbers as pf__plant_sample. One pass
+ * after the run instead of a call per sample inside the step loop (where every output
+ * value was spilled around the stages); outputs_held then sets the samples at which the
+ * command was held at a valve limit while sliding. */
+static void outputs(const ctx *c) {
+  pf_sim *s = c->s;
+  pf__trace_w *tr = &s->tr;
+  const pf_samp *o = &s->samp;
+  const size_t n = s->n;
+  const int fl = s->rhs_fl;
+  size_t k = fl == 0 ? outputs_pairs(c, 0) : fl == RF_VREF ? outputs_pairs(c, RF_VREF) : outputs_pairs(c, RF_PID);
+  for (; k < n; k++) {
+    const double y[NY] = {tr->p1_Pa[k], 0.0, s->ys.Pmu[k], s->ys.zI[k], s->ys.zD[k]};
+    alg_pt A;
+    alg_at(c, fl, s->a1[k], o->kF[k], o->kW1[k], o->A0[k], o->dFmu[k], y, s->has_vref ? s->vref[k] : 0.0, &A);
+    tr->F_N[k] = A.F; tr->Fref_N[k] = A.Fref; tr->e_N[k] = A.e; tr->vref_V[k] = A.vref;
+    tr->pmu_Pa[k] = A.pg;
+    tr->Fmu_N[k] = pf__muscle_at(o->Fmu0[k], o->dFmu[k], A.pg); tr->Fx_N[k] = A.Fx;
+  }
+}
+
+/* After outputs() of a run that slid along a valve limit: the command at the samples
+ * stored while sliding is that limit (z_I was projected onto it only after each step). */
+static void outputs_held(const ctx *c) {
+  pf_sim *s = c->s;
+  ctx h = *c;
+  for (size_t k = 0; k < s->n; k++)
+    if (s->held[k]) {
+      h.slide = s->held[k];
+      s->tr.vref_V[k] = pf__slide_vref(&h);
+    }
 }
 
 /* Integrator state of one run. S, Stmp, S1, So and KS (7 stages) hold the
@@ -991,6 +1095,10 @@ static int sim_prepare(const pf_model *m, pf_sim *s, pf_error *err) {
   memset(&s->st, 0, sizeof s->st);
   s->st.first_outside_t = NAN;
   s->st.outside_a1 = NAN;
+  if (s->held_dirty) { /* a previous run slid: its marks go (calloc'ed, kept clear otherwise) */
+    memset(s->held, 0, s->nmax);
+    s->held_dirty = 0;
+  }
   const int st = fill_geo(m, s, err);
   if (st != PF_OK) return st;
   fill_samp(m, s);
@@ -1031,7 +1139,7 @@ static int sim_init(ctx *c, rk_run *R, pf_error *err) {
   }
   s->seg = 0;
   if (eval(c, s->rhs_fl, s->t[0], R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
-  return store(c, 0, R->y, R->S, err);
+  return store(c, 0, R->y, R->S, err); /* a bad sample 0 failed in pf__plant_sample above */
 }
 
 /* The sensitivity part of stage j: Stmp = S + h sum_l a[j][l] KS_l. */
@@ -1053,25 +1161,30 @@ static void sens_stage(const rk_tab *tb, rk_run *R, int j) {
 }
 
 /* Bogacki-Shampine 3(2) stages written out (the hot path: no coefficient loops), with the
- * right-hand side specialised on fl (rhs_flags, a constant at each instance). */
-static inline __attribute__((always_inline)) int bs32_stages(ctx *c, rk_run *R, const int fl) {
+ * right-hand side specialised on fl (rhs_flags) and sens (with or without sensitivities):
+ * constants at each instance, so that the version without sensitivities carries no test
+ * of them. */
+static inline __attribute__((always_inline)) int bs32_stages(ctx *c, rk_run *R, const int fl, const int sens) {
   const double h = R->h, t = R->t;
   const double *y = R->y, *K0 = R->K[0], *K1 = R->K[1], *K2 = R->K[2];
   double *yt = R->ytmp;
-  const int nS = R->nS;
+  const int nS = sens ? R->nS : 0;
   int st;
+#define BS32_EVAL(tt, yy, j, g) \
+  (sens ? eval(c, fl, tt, yy, R->K[j], R->Stmp, R->KS + (j) * nS, g) : (int)pf__rhs(c, fl, tt, yy, R->K[j], g))
   for (int i = 0; i < NY; i++) yt[i] = y[i] + h * (0.5 * K0[i]);
-  if (nS) sens_stage(&BS32, R, 1);
-  if ((st = eval(c, fl, t + 0.5 * h, yt, R->K[1], R->Stmp, R->KS + nS, NULL)) != PF_OK) return st;
+  if (sens) sens_stage(&BS32, R, 1);
+  if ((st = BS32_EVAL(t + 0.5 * h, yt, 1, NULL)) != PF_OK) return st;
   for (int i = 0; i < NY; i++) yt[i] = y[i] + h * (0.75 * K1[i]);
-  if (nS) sens_stage(&BS32, R, 2);
-  if ((st = eval(c, fl, t + 0.75 * h, yt, R->K[2], R->Stmp, R->KS + 2 * nS, NULL)) != PF_OK) return st;
+  if (sens) sens_stage(&BS32, R, 2);
+  if ((st = BS32_EVAL(t + 0.75 * h, yt, 2, NULL)) != PF_OK) return st;
   for (int i = 0; i < NY; i++)
     R->y1[i] = y[i] + h * ((2.0 / 9) * K0[i] + (1.0 / 3) * K1[i] + (4.0 / 9) * K2[i]);
-  if (nS) sens_stage(&BS32, R, 3);
+  if (sens) sens_stage(&BS32, R, 3);
   /* FSAL: the last stage is evaluated at y1 */
-  if ((st = eval(c, fl, t + h, R->y1, R->K[3], R->Stmp, R->KS + 3 * nS, R->g1)) != PF_OK) return st;
-  if (nS) memcpy(R->S1, R->Stmp, sizeof(double) * (size_t)nS);
+  if ((st = BS32_EVAL(t + h, R->y1, 3, R->g1)) != PF_OK) return st;
+#undef BS32_EVAL
+  if (sens) memcpy(R->S1, R->Stmp, sizeof(double) * (size_t)nS);
   return PF_OK;
 }
 
@@ -1098,23 +1211,29 @@ static int rk_stages_any(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
-/* One instance of the 3(2) stages per value of rhs_flags. */
+/* One instance of the 3(2) stages without sensitivities per value of rhs_flags, and one
+ * with them (eval takes the full right-hand side pf__plant then, whatever fl). */
 #define PF_BS32_INSTANCE(fl) \
-  static __attribute__((noinline)) int bs32_stages_##fl(ctx *c, rk_run *R) { return bs32_stages(c, R, fl); }
+  static __attribute__((noinline)) int bs32_stages_##fl(ctx *c, rk_run *R) { return bs32_stages(c, R, fl, 0); }
 PF_BS32_INSTANCE(0)
 PF_BS32_INSTANCE(1)
 PF_BS32_INSTANCE(2)
 _Static_assert(RF_VREF == 1 && RF_PID == 2, "the instances above are rhs_flags' values");
+static int bs32_stages_sens(ctx *c, rk_run *R) { return bs32_stages(c, R, c->s->rhs_fl, 1); }
 
-/* rk_stages_any outside the sliding mode, with the 3(2) pair written out and specialised
- * on the run's rhs_flags (RF_VREF excludes RF_PID: 3 does not occur). */
-static int rk_stages(ctx *c, rk_run *R) {
-  if (R->tb != &BS32) return rk_stages_any(c, R);
+/* The 3(2) stages without sensitivities for the run's rhs_flags (RF_VREF excludes
+ * RF_PID: 3 does not occur). */
+static inline int bs32_stages_hot(ctx *c, rk_run *R) {
   switch (c->s->rhs_fl) {
   case 0: return bs32_stages_0(c, R);
   case RF_VREF: return bs32_stages_1(c, R);
   default: return bs32_stages_2(c, R);
   }
+}
+
+/* rk_stages_any outside the sliding mode, with the 3(2) pair written out. */
+static int rk_stages(ctx *c, rk_run *R) {
+  return R->tb != &BS32 ? rk_stages_any(c, R) : R->nS ? bs32_stages_sens(c, R) : bs32_stages_hot(c, R);
 }
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its
@@ -1140,7 +1259,7 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, c
 
 /* rk_error for Bogacki-Shampine (the hot path), components 0-3 in two pairs: the same
  * numbers. */
-_Static_assert(NY == 5, "rk_error_bs32 and hermite_state are written for 5 states");
+_Static_assert(NY == 5, "rk_error_bs32 and hermite_put are written for 5 states");
 static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *R, const double *atol,
                                                                   const double *off, const double *cap,
                                                                   double rtol) {
@@ -1167,36 +1286,50 @@ static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *
 }
 
 /* After an accepted step to t + h: the outputs at the samples it covers, then the step
- * becomes the new starting point. */
+ * becomes the new starting point. hot: a constant, 1 for Bogacki-Shampine without
+ * sensitivities (integrate). */
 static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, size_t *next,
-                                                           pf_error *err) {
+                                                           const int hot, pf_error *err) {
   pf_sim *s = c->s;
-  const rk_tab *tb = R->tb;
+  const rk_tab *tb = hot ? &BS32 : R->tb;
   const double tn = R->t + R->h, tlim = tn + 1e-12 * fabs(tn);
-  const int nS = R->nS;
+  const int nS = hot ? 0 : R->nS;
   size_t k = *next;
   if (k < s->n && s->t[k] <= tlim) { /* the step covers samples */
-    herm5 hc; /* the state's Hermite (used for BS32) */
-    hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[tb->stages - 1], &hc);
-    do {
-      const double th = (s->t[k] - R->t) / R->h;
-      if (th >= 1.0) {
-        memcpy(R->yo, R->y1, sizeof R->yo);
-        if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
-      } else {
-        if (tb == &BS32) /* the state: fixed length, no aliasing (the hot path) */
-          hermite_state(th, &hc, R->yo);
+    if (s->samp_bad < s->n && s->t[s->samp_bad] <= tlim) {
+      *next = s->samp_bad; /* the samples come in order: none before it was bad */
+      return samp_bad_err(c, err);
+    }
+    if (tb == &BS32 && !nS) { /* the hot path: the state the outputs read, by its Hermite */
+      herm4 hc;
+      hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[3], &hc);
+      do {
+        const double th = (s->t[k] - R->t) / R->h;
+        if (th >= 1.0)
+          put_state(s, k, R->y1[0], R->y1[2], R->y1[3], R->y1[4]);
         else
-          dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
-        if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
-      }
-      const int st = nS ? store(c, k, R->yo, R->So, err)
-                        : (store_out(c, k, R->yo) == PF_OK ? PF_OK : fail_msg(c, err));
-      if (st != PF_OK) {
-        *next = k;
-        return st;
-      }
-    } while (++k < s->n && s->t[k] <= tlim);
+          hermite_put(th, &hc, s, k);
+      } while (++k < s->n && s->t[k] <= tlim);
+    } else {
+      do {
+        const double th = (s->t[k] - R->t) / R->h;
+        if (th >= 1.0) {
+          memcpy(R->yo, R->y1, sizeof R->yo);
+          if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
+        } else {
+          if (tb == &BS32) /* the numbers of the hot path above: the state does not depend on nS */
+            for (int i = 0; i < NY; i++) R->yo[i] = hermite_comp(th, R->h, R->y[i], R->y1[i], R->K[0][i], R->K[3][i]);
+          else
+            dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
+          if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
+        }
+        const int st = store(c, k, R->yo, R->So, err);
+        if (st != PF_OK) {
+          *next = k;
+          return st;
+        }
+      } while (++k < s->n && s->t[k] <= tlim);
+    }
   }
   *next = k;
   /* one test for the common case: a sum of finite states is finite (they are far from
@@ -1209,7 +1342,7 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
                          state_names[i]);
   R->t = (*next >= s->n) ? s->t[s->n - 1] : tn;
   memcpy(R->y, R->y1, sizeof R->y);
-  memcpy(R->K[0], R->K[tb->stages - 1], sizeof R->K[0]);
+  memcpy(R->K[0], R->K[hot ? 3 : tb->stages - 1], sizeof R->K[0]);
   memcpy(R->g0, R->g1, sizeof R->g0);
   if (nS) {
     memcpy(R->S, R->S1, sizeof(double) * (size_t)nS);
@@ -1231,9 +1364,10 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
   pf_sim *s = c->s;
   if (c->slide) {
     pf__slide_obs o;
-    /* the samples this step stored: the command was held at the limit (store() computed
-     * it from z_I, which is projected only now) */
-    for (size_t k = k0; k < k1; k++) s->tr.vref_V[k] = pf__slide_vref(c);
+    /* the samples this step stored: the command was held at the limit (outputs() would
+     * compute it from z_I, which is projected only now) */
+    for (size_t k = k0; k < k1; k++) s->held[k] = (signed char)c->slide;
+    s->held_dirty = 1;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, &o) != PF_OK) return fail_msg(c, err);
     s->st.slide_s += R->h;
     const double h0 = R->g0[2], h1 = R->g0[3];
@@ -1261,11 +1395,12 @@ void pf__sim_set_slide_hook(pf_sim *s, pf__slide_fn fn, void *user) {
 
 /* The step loop of pf_simulate from the initial state in R to the last sample. ai: the
  * anti-windup switch exists (closed loop with an integral term), so that the command
- * may slide along a valve limit; a constant at each call, so that the loop without it
- * carries no trace of the sliding mode. */
+ * may slide along a valve limit; hot: Bogacki-Shampine without sensitivities (the
+ * common case); constants at each call, so that each loop carries only what it uses
+ * (without ai no trace of the sliding mode). */
 static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, const double *atol,
                                                            const double *off, const double *cap,
-                                                           const int ai, pf_error *err) {
+                                                           const int ai, const int hot, pf_error *err) {
   pf_sim *s = c->s;
   const pf_params *p = &c->m->p;
   const double rtol = p->solver.rtol;
@@ -1282,43 +1417,45 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
    * sample: steps end on the samples instead of straddling them. */
   const int knots = s->has_vref || p->input.interp == PF_INTERP_LINEAR;
   size_t kt = 0; /* the next turn of the input (pf_sim.turn) */
+  const double tend_tol = 1e-12 * fabs(tend);
+  const double hmin_run = max2(hmin_at(s->t[0]), hmin_at(tend)); /* the largest hmin_at of the run */
+  /* every pass of the loop counts one of steps, rejected, kinks: attempts is their sum */
+  long attempts = s->st.steps + s->st.rejected + s->st.kinks;
   while (next < s->n) {
-    if (s->st.steps + s->st.rejected + s->st.kinks >= max_steps)
+    if (attempts++ >= max_steps)
       return pf_seterr(err, PF_ERR_INTEGRATOR, "t = %.6g s: step budget solver.max_steps = %ld exhausted",
                        R->t, max_steps);
-    if (R->t + R->h > tend || tend - (R->t + R->h) < 1e-12 * fabs(tend)) R->h = tend - R->t;
+    if (R->t + R->h > tend || tend - (R->t + R->h) < tend_tol) R->h = tend - R->t;
     double h_knot = 0.0; /* the step planned before it was cut at a sample (0: not cut) */
     const double t_cut = knots ? s->t[next] : next_turn(s, R->t, &kt);
     if (R->t + R->h > t_cut) {
       h_knot = R->h;
       R->h = t_cut - R->t;
     }
-    /* the smallest step: about 45 ulp of t; a step across the anti-windup switch (z_I's rate
-     * jumps there) must be shorter than atol_zI / |e|, a few 1e-13 s at rtol = atol = 1e-10 */
-    const double hmin = 1e-14 * max2(1.0, fabs(R->t));
-    if (R->h < hmin)
+    /* the smallest step (hmin_at; hmin_run bounds it over the run, one test in the common case) */
+    if (R->h < hmin_run && R->h < hmin_at(R->t))
       return pf_seterr(err, PF_ERR_INTEGRATOR,
                        "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.4f deg, "
                        "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
                        R->t, R->h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R->t, NULL)),
                        R->y[2] - p->environment.p_atm);
-    if ((ai && c->slide ? rk_stages_any(c, R) : rk_stages(c, R)) != PF_OK) {
+    if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages_hot(c, R) : rk_stages(c, R)) != PF_OK) {
       /* A stage left the model's domain: a shorter step may stay inside; if the failure
        * persists down to hmin the error is reported with its time and quantity. */
-      if (R->h <= 4 * hmin) return fail_msg(c, err);
+      if (R->h <= 4 * hmin_at(R->t)) return fail_msg(c, err);
       R->h *= 0.25;
       s->st.rejected++;
       rejected_last = 1;
       continue;
     }
-    const double en = R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
+    const double en = hot || R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
     if (en <= 1.0) {
       /* A kink inside the step: end the step just past it instead, so that only the
        * step's last stage (no weight in the solution) lies beyond it and the next step
        * starts on the new branch. The secant estimate is refined by the retries. */
       const double th = kink_fraction(R->g0, R->g1);
       if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-        const double eps = max2(PF_KINK_EPS * R->h, hmin);
+        const double eps = max2(PF_KINK_EPS * R->h, hmin_at(R->t));
         const double hk = th * R->h + eps;
         if (hk < R->h - eps) {
           if (kink_tries++ == 0) h_plan = R->h;
@@ -1329,7 +1466,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       }
       const int near = ai && !c->slide ? near_valve_limit(R->g0, R->g1) : 0;
       const size_t k0 = next;
-      if ((st = rk_accept(c, R, &next, err)) != PF_OK) return st;
+      if ((st = rk_accept(c, R, &next, hot, err)) != PF_OK) return st;
       if (h_knot > 0.0 && next < s->n) R->t = s->t[next - 1]; /* exactly on the sample */
       if (ai && (c->slide || near) && next < s->n &&
           (st = slide_update(c, R, near, k0, next, atol[0], err)) != PF_OK)
@@ -1337,7 +1474,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       s->st.steps++;
       if (s->cancel && s->cancel(R->t, s->cancel_user))
         return pf_seterr(err, PF_ERR_CANCELLED, "t = %.6g s: cancelled by the caller", R->t);
-      double fac = en > 0 ? 0.9 * errfac(R->tb, en, expo) : 5.0;
+      double fac = en > 0 ? 0.9 * (hot ? inv_cbrt(en) : errfac(R->tb, en, expo)) : 5.0;
       if (fac > 5.0) fac = 5.0;
       if (rejected_last && fac > 1.0) fac = 1.0;
       R->h = min2(hmax, R->h * fac);
@@ -1346,7 +1483,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       kink_tries = 0;
       rejected_last = 0;
     } else {
-      double fac = 0.9 * errfac(R->tb, en, expo);
+      double fac = 0.9 * (hot ? inv_cbrt(en) : errfac(R->tb, en, expo));
       if (fac < 0.2) fac = 0.2;
       R->h *= fac;
       s->st.rejected++;
@@ -1372,9 +1509,13 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   error_scales(m, s, atol, off, cap);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
-  st = ai ? integrate(&c, &R, atol, off, cap, 1, err) : integrate(&c, &R, atol, off, cap, 0, err);
+  const int hot = R.tb == &BS32 && R.nS == 0;
+  st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
+           : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err));
   s->st.rhs_evals = c.nrhs; /* also of a failed run: the accuracy guard counts its reruns' cost */
   if (st != PF_OK) return st;
+  outputs(&c);
+  if (ai && s->st.slides) outputs_held(&c);
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
   return PF_OK;
