@@ -19,6 +19,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <string.h>
 
 #define NY 5 /* state: p1, q1, P_mu, z_I, z_D */
@@ -72,8 +73,36 @@ typedef struct pf_samp { /* one column per quantity (the outputs take two sample
  * over the segment stays inside (0, h), so that the right-hand side can skip the domain
  * check; else (a wide segment, a sharp bend of a1(t), no derivatives, a muscle length
  * near 0 or h) the right-hand side takes the a1 path. Functions of the input, the
- * linkage (through pf_geo), input.interp and the muscle and spring parameters: keyed on
- * pf_params.input, .muscle and .spring, compared whole, with a valid geometry. */
+ * linkage (through pf_geo), input.interp and the muscle and spring parameters, filled in
+ * the two levels below. */
+/* The time cubics are filled in two levels, so that a new muscle or spring parameter set
+ * (every simulation of a fit of E or n_i) refills only what it changes:
+ * - the kinematic level (pf_tkin per segment, and the a1, kF, kW1, l5 columns of pf_tseg):
+ *   functions of the input, the linkage (through pf_geo) and input.interp; keyed on
+ *   pf_params.input, compared whole, with a valid geometry;
+ * - the muscle level (pf_tnode per sample, the A0, dF_mu/dp, 1/V columns and tseg_ok):
+ *   functions of that and of the muscle and spring parameters; keyed on pf_params.muscle
+ *   and .spring, compared whole, with a valid kinematic level.
+ * A segment's midpoint test and the muscle length's bound read both: the kinematic level
+ * keeps what it can compute alone (the interpolant's slopes, l5 on the a1 path at the
+ * midpoint, the deviations of kF, kW1, l5 there, the bound of l5's excursion), the
+ * muscle level compares them with the tolerances, which depend on which samples lie in
+ * the muscle's domain. */
+typedef struct pf_tkin {
+  double r0, r1; /* da1/dt of the interpolant at the segment's two ends (0 when herm = 2) */
+  double e8, ih; /* h / 8 and 1 / h, h the segment's length */
+  double l5m;    /* l5 at the midpoint on the a1 path (the a1-Hermite; herm = 1) */
+  double B;      /* bound of |l5 - l5_i| over the segment (0 when herm = 2) */
+  double dev[3]; /* |a1 path - cubic in t| of kF, kW1, l5 at the midpoint (herm = 1) */
+  int herm;      /* pf_geo.herm of the segment: 1 or 2 can keep a cubic */
+} pf_tkin;
+/* Per sample, the muscle level's node: A0, dF_mu/dp, 1/V there (chain_at of the cached l5)
+ * and their a1-derivatives, the muscle length, and whether it is inside (0, h). */
+typedef struct pf_tnode {
+  double v[3], d[3], l;
+  int ok;
+} pf_tnode;
+
 /* Two lanes of doubles (GCC/Clang vector extension; SSE2 on x86-64, emulated elsewhere):
  * each lane does the scalar operations in the same order, so the results are the same. */
 typedef double v2d __attribute__((vector_size(16)));
@@ -82,6 +111,27 @@ static inline v2d v2_ld(const double *p) {
   v2d v;
   memcpy(&v, p, sizeof v);
   return v;
+}
+static inline v2d v2_abs(v2d x) {
+  const v2i m = {INT64_MAX, INT64_MAX};
+  return (v2d)((v2i)x & m);
+}
+static inline v2d v2_sel(v2i mask, v2d a, v2d b) { return (v2d)((mask & (v2i)a) | (~mask & (v2i)b)); }
+/* a > b ? a : b and a < b ? a : b in each lane (so a NaN in either gives b): SSE2's maxpd
+ * and minpd are exactly these (GCC does not find them in v2_sel's masks). */
+static inline v2d v2_max(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_maxpd(a, b);
+#else
+  return v2_sel(a > b, a, b);
+#endif
+}
+static inline v2d v2_min(v2d a, v2d b) {
+#if defined(__SSE2__)
+  return __builtin_ia32_minpd(a, b);
+#else
+  return v2_sel(a < b, a, b);
+#endif
 }
 
 /* The columns are stored as aligned pairs of lanes (q[j][c / 2][c % 2]: the right-hand side
@@ -152,6 +202,18 @@ _Static_assert(sizeof(pf__trace_w) == sizeof(pf_trace) &&
                    offsetof(pf__trace_w, time_s) == offsetof(pf_trace, time_s),
                "pf__trace_w and pf_trace differ in layout");
 
+/* The accuracy guard (guard.c) linearises the loop in PF_GUARD_POINTS windows of the
+ * trace, at two samples each. What it derives from a Jacobian J (the slowest decay and the
+ * error memory) is a function of J alone, so each of the 2 PF_GUARD_POINTS slots keeps its
+ * last J (the key, compared whole) with those results: a run that repeats one (the same
+ * model and input) skips the eigenvalues and the frequency responses. */
+#define PF_GUARD_POINTS 8
+typedef struct pf_guard_memo {
+  double J[NY * NY];
+  double sig, mem;
+  int valid;
+} pf_guard_memo;
+
 struct pf_sim {
   size_t nmax, n;
   double *t, *a1, *vref; /* input (copies) */
@@ -169,9 +231,13 @@ struct pf_sim {
   size_t geo_outside;               /* first sample outside [alpha_min, alpha_max], n if none */
   pf_tseg *tseg;                    /* per-segment time cubics (n - 1 entries) */
   unsigned char *tseg_ok;           /* and whether each is used */
-  int tseg_valid;                   /* 0 after any change of the geometry cache */
-  struct pf_input_params tseg_key;  /* its key, with: */
-  struct pf_muscle_params tseg_km;
+  pf_tkin *tkin;                    /* their kinematic level (n - 1 entries) */
+  pf_tnode *tnode;                  /* the muscle level's nodes (n entries) */
+  int tkin_valid;                   /* 0 after any change of the geometry cache */
+  struct pf_input_params tkin_key;  /* its key */
+  double tkin_mx[3];                /* max |kF|, |kW1|, |l5| over the samples */
+  int tseg_valid;                   /* the muscle level: 0 after a kinematic refill */
+  struct pf_muscle_params tseg_km;  /* its key, with: */
   struct pf_spring_params tseg_ks;
   int rhs_fl;                       /* this run's specialisation of the right-hand side
                                        (plant_rhs.h rhs_flags, set with the cubics) */
@@ -213,6 +279,8 @@ struct pf_sim {
   double *guard_F;  /* the accuracy guard's (guard.c) copy of the previous run's F */
   size_t guard_cap; /* its length */
   int guard_off;    /* 1: no refinement runs (pf__sim_set_guard) */
+  pf_guard_memo guard_memo[2 * PF_GUARD_POINTS]; /* window j settled, PF_GUARD_POINTS + j own */
+  int guard_pin;    /* pf_guard_pin: the decision pinned (pf_sim_pin_guard), 0: none */
 };
 
 /* Everything plant() used at one evaluation: values, branch choices and the partial
