@@ -271,10 +271,10 @@ pf_status pf_id_check_result(const pf_id_result *res, double min_fit_pct, pf_err
   if (!(best >= min_fit_pct))
     return pf_seterr(err, PF_ERR_INVALID,
                      "the fitted model explains %s of the measured force (best run: fit %.2f %% "
-                     "< --min-fit %.4g %%, reduced chi-square s^2 = %.4g): the data look like "
-                     "noise to this model; no file written",
-                     isfinite(best) ? "almost none" : "none", isfinite(best) ? best : 0.0,
-                     min_fit_pct, res->s2);
+                     "< --min-fit %.4g %%, reduced chi-square s^2 = %.4g)%s; no file written",
+                     !isfinite(best) ? "none" : best < 10 ? "almost none" : "too little",
+                     isfinite(best) ? best : 0.0, min_fit_pct, res->s2,
+                     !isfinite(best) || best < 10 ? ": the data look like noise to this model" : "");
   /* a confident parameter file from a failed fit would be the worst outcome */
   if (res->verdict == PF_ID_VERDICT_FAILED)
     return pf_seterr(err, PF_ERR_INVALID, "the fit FAILED (no output written): %.900s",

@@ -136,7 +136,9 @@ static void test_noisy_steps(void) {
   CHECK(res_steps.summary.iterations >= 1 && res_steps.summary.termination == PF_LSQ_CONVERGENCE);
   CHECK(pf_id_check_result(&res_steps, 10, &err) == PF_OK);
   CHECK(pf_id_check_result(&res_steps, 99.9, &err) == PF_ERR_INVALID);
-  CHECK_STR_CONTAINS(err.msg, "the data look like noise to this model");
+  /* a good fit under a strict --min-fit is "too little", not noise */
+  CHECK_STR_CONTAINS(err.msg, "explains too little of the measured force");
+  CHECK(!strstr(err.msg, "noise"));
   static pf_id_result bad;
   bad = res_steps;
   bad.summary.termination = PF_LSQ_NO_CONVERGENCE;
