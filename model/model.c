@@ -224,13 +224,13 @@ pf_status pf__kin_geo(const pf_model *m, double a1, pf_kin *k, pf_pose *pose, pf
 static int pose_msg(int st, double a1, const pf_model *m, pf_error *err) {
   if (st == PF_ERR_ASSEMBLY && m)
     return pf_seterr(err, st,
-                     "alpha1 = %.4f deg: the linkage cannot be assembled (assemblable range "
+                     "alpha1 = %.6g deg: the linkage cannot be assembled (assemblable range "
                      "%.4f to %.4f deg)",
                      PF_RAD2DEG(a1), PF_RAD2DEG(m->alo), PF_RAD2DEG(m->ahi));
   if (st == PF_ERR_ASSEMBLY)
-    return pf_seterr(err, st, "alpha1 = %.4f deg: the linkage cannot be assembled", PF_RAD2DEG(a1));
+    return pf_seterr(err, st, "alpha1 = %.6g deg: the linkage cannot be assembled", PF_RAD2DEG(a1));
   if (st == PF_ERR_DOMAIN)
-    return pf_seterr(err, st, "alpha1 = %.4f deg: toggle position (singular coupler statics "
+    return pf_seterr(err, st, "alpha1 = %.6g deg: toggle position (singular coupler statics "
                      "or velocity analysis)", PF_RAD2DEG(a1));
   return st;
 }

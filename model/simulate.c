@@ -655,11 +655,11 @@ static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
     int st = pf__kin_geo(m, s->a1[i], &k, &ps, &dk, &dst);
     if (st == PF_ERR_ASSEMBLY)
       return pf_seterr(err, st,
-                       "t = %.6g s: alpha1 = %.4f deg cannot be assembled by this linkage "
+                       "t = %.6g s: alpha1 = %.6g deg cannot be assembled by this linkage "
                        "(assemblable range %.4f to %.4f deg)",
                        s->t[i], PF_RAD2DEG(s->a1[i]), PF_RAD2DEG(lo), PF_RAD2DEG(hi));
     if (st != PF_OK)
-      return pf_seterr(err, st, "t = %.6g s: alpha1 = %.4f deg is a toggle position (singular statics)",
+      return pf_seterr(err, st, "t = %.6g s: alpha1 = %.6g deg is a toggle position (singular statics)",
                        s->t[i], PF_RAD2DEG(s->a1[i]));
     pf_geo *g = &s->geo[i];
     s->geo_kF_max = i ? fmax(s->geo_kF_max, fabs(k.kF)) : fabs(k.kF);
@@ -716,15 +716,15 @@ static int fail_msg(const ctx *c, pf_error *err) {
   const pf_params *p = &c->m->p;
   switch (c->err_what) {
   case PF_ERR_ASSEMBLY:
-    return pf_seterr(err, PF_ERR_ASSEMBLY, "t = %.6g s: alpha1 = %.4f deg cannot be assembled",
+    return pf_seterr(err, PF_ERR_ASSEMBLY, "t = %.6g s: alpha1 = %.6g deg cannot be assembled",
                      c->err_t, PF_RAD2DEG(c->err_a1));
   case PF_ERR_DOMAIN:
     if (isfinite(c->err_l) && c->err_l != 0.0)
       return pf_seterr(err, PF_ERR_DOMAIN,
                        "t = %.6g s: muscle length l = %.3f mm is outside (0, h = %.3f mm) at "
-                       "alpha1 = %.4f deg (check muscle.l0, linkage.l5max, spring.C_att1)",
+                       "alpha1 = %.6g deg (check muscle.l0, linkage.l5max, spring.C_att1)",
                        c->err_t, c->err_l * 1e3, p->muscle.h * 1e3, PF_RAD2DEG(c->err_a1));
-    return pf_seterr(err, PF_ERR_DOMAIN, "t = %.6g s: singular coupler statics at alpha1 = %.4f deg",
+    return pf_seterr(err, PF_ERR_DOMAIN, "t = %.6g s: singular coupler statics at alpha1 = %.6g deg",
                      c->err_t, PF_RAD2DEG(c->err_a1));
   default:
     return pf_seterr(err, c->err_what, "t = %.6g s: %s", c->err_t, pf_strerror(c->err_what));
@@ -1410,7 +1410,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
     /* the smallest step (hmin_at; hmin_run bounds it over the run, one test in the common case) */
     if (R->h < hmin_run && R->h < hmin_at(R->t))
       return pf_seterr(err, PF_ERR_INTEGRATOR,
-                       "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.4f deg, "
+                       "t = %.9g s: step size underflow (h = %.3g s) at alpha1 = %.6g deg, "
                        "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
                        R->t, R->h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R->t, NULL)),
                        R->y[2] - p->environment.p_atm);

@@ -39,7 +39,7 @@ expect 1 "cnul.csv:1:1: the cell contains a NUL byte" -- "$PF" simulate --input 
 # --- sensitivity: the nominal run fails, so no study runs (was: 55 runs, then an error
 # without the file's name)
 printf 'time_s,alpha1_rad\n0,5\n0.001,5\n0.002,5\n' >unasm.csv
-expect 1 "unasm.csv: the nominal run (the parameters as given) cannot be simulated, so no study was run: t = 0 s: alpha1 = 286.4789 deg cannot be assembled" \
+expect 1 "unasm.csv: the nominal run (the parameters as given) cannot be simulated, so no study was run: t = 0 s: alpha1 = 286.479 deg cannot be assembled" \
   -- "$PF" sensitivity --input unasm.csv --csv s.csv
 grep -q "none of the" err.txt && fail "sensitivity ran the study on an input its nominal point cannot run"
 [ -e s.csv ] && fail "sensitivity wrote s.csv for a failed nominal run"

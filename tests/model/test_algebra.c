@@ -163,7 +163,7 @@ static void test_linkages(void) {
   CHECK(pf_linkage_pose(&p, 0.5, NULL, NULL, &err) == PF_ERR_INVALID);
   CHECK(pf_linkage_pose(&p, NAN, &ps, NULL, &err) == PF_ERR_INVALID);
   CHECK(pf_linkage_pose(&p, PF_DEG2RAD(180), &ps, NULL, &err) == PF_ERR_ASSEMBLY);
-  CHECK_STR_CONTAINS(err.msg, "180.0000 deg");
+  CHECK_STR_CONTAINS(err.msg, "alpha1 = 180 deg");
   pf_params z = p;
   z.linkage.l1 = 0.0;
   CHECK(pf_linkage_pose(&z, 0.5, &ps, NULL, &err) == PF_ERR_INVALID);

@@ -320,7 +320,7 @@ static void test_failures(const pf_params *base) {
   for (int i = 3000; i < N; i++) bad[i] = RAD(200); /* beyond the assemblable range */
   CHECK(run(&p, bad, NULL, NULL, &err) == PF_ERR_ASSEMBLY);
   CHECK_STR_CONTAINS(err.msg, "t = 3 s");
-  CHECK_STR_CONTAINS(err.msg, "200.0000 deg");
+  CHECK_STR_CONTAINS(err.msg, "alpha1 = 200 deg");
   pf_params q = p;
   q.muscle.l0 = 0.030; /* l = l0 - C_att < 0 at low angles */
   CHECK(run(&q, A_FREE, NULL, NULL, &err) == PF_ERR_DOMAIN);
