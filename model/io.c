@@ -293,11 +293,14 @@ static void header_done(read_ctx *c) {
   }
   for (int k = 0; k < C_NUSED; k++)
     if (c->map[k] && c->colof[k] < 0) {
-      snprintf(msg, sizeof msg,
+      /* a long header is cut at the message's end; the return value is taken so that
+       * GCC (Debug, -Wformat-truncation) sees the truncation as intended */
+      const int len = snprintf(msg, sizeof msg,
                "%s:%d: no column '%.200s' (mapped to %s by the column mapping %s=%.200s; header "
                "has: %.600s)",
                c->path, c->lineno, c->map[k], map_key(c, k), map_key(c, k), c->map[k],
                c->hnames ? c->hnames : "");
+      (void)len;
       rd_fail(c, PF_ERR_PARSE, msg);
       return;
     }
