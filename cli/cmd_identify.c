@@ -433,6 +433,12 @@ static int run_identify(cli_ctx *c, id_args *a, const pf_params *base, const pf_
     if (pf_id_check_result(resp, a->min_fit, &err) != PF_OK) rc = cli_error(c, "%s", err.msg);
   }
   if (!rc) {
+    if (resp->nguard_warned) { /* stderr too: stdout may go to a file */
+      pf_id_guard_text(resp, runs, a->ndata, text, sizeof wk->text);
+      char *save = NULL;
+      for (char *l = strtok_r(text, "\n", &save); l; l = strtok_r(NULL, "\n", &save)) cli_warn(c, "%s", l);
+      pf_id_summary_text(resp, runs, a->ndata, text, sizeof wk->text); /* FITTED.ini's header */
+    }
     if (resp->verdict == PF_ID_VERDICT_WARNING)
       cli_warn(c, "the fit has warnings (see above): use its numbers with care");
     const id_outcome w = {resp, runs, vruns, vq, base, text};

@@ -743,6 +743,11 @@ static int finish(const id_prob *P, id_lane *L, const double *x, double *r, pf_i
   res->s2 = ss / (double)(m - n);
   for (int k = 0; k < P->nruns; k++) {
     quality_from_res(P, k, r, &res->run[k]);
+    /* worker 0 holds the simulations at the estimate (the caller's id_eval at x) until
+     * the Jacobian below re-simulates */
+    res->guard[k] = pf_sim_get_stats(L->sims[k])->guard;
+    res->guard_target_N[k] = PF_GUARD_TARGET_ATOL * P->base[k].solver.atol;
+    res->nguard_warned += (res->guard[k] & PF_GUARD_WARN) != 0;
     ssF += res->run[k].rmse_N * res->run[k].rmse_N * (double)res->run[k].n;
     nF += (long)res->run[k].n;
   }

@@ -122,6 +122,9 @@ static void verdict_section(pf_report *r, const pf_id_report_input *in, const pf
   text_lines(r, buf);
   id_angle_text(res, in->runs, in->nruns, buf, sizeof buf);
   text_lines(r, buf);
+  pf_id_guard_text(res, in->runs, in->nruns, buf, sizeof buf);
+  char *save2 = NULL;
+  for (char *l = strtok_r(buf, "\n", &save2); l; l = strtok_r(NULL, "\n", &save2)) pf_report_warning(r, "%s", l);
   static const char *const hdr[7] = {"run", "lag-1 autocorr. (angle part)", "Durbin-Watson", "Ljung-Box p",
                                      "edge RMS ratio", "edge limit", "s^2 band"};
   pf_table *t = pf_table_create(7, hdr);

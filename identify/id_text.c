@@ -157,6 +157,34 @@ static void angle_lines(sbuf *s, const pf_id_result *res, const pf_id_run *runs,
   }
 }
 
+/* The accuracy guard's warning on each run's simulation at the estimate, one line each
+ * after pre: pf_guard_warning's words (the same as simulate's and sensitivity's), then
+ * that identify's simulations ran at its fit tolerance, not at solver.rtol. */
+static void guard_lines(sbuf *s, const char *pre, const pf_id_result *res, const pf_id_run *runs, int nruns) {
+  for (int k = 0; k < nruns && k < res->nruns; k++) {
+    if (!(res->guard[k] & PF_GUARD_WARN)) continue;
+    pf_sim_stats g;
+    memset(&g, 0, sizeof g);
+    g.guard = res->guard[k];
+    char w[512];
+    pf_guard_warning(&g, res->guard_target_N[k], w, sizeof w);
+    sb_printf(s,
+              "%saccuracy guard: %s: the model trace at the estimate (and so the fit to it) is in doubt: "
+              "%s (identify simulates at rtol = atol = %.0e, its fit tolerance, whatever solver.rtol "
+              "says: check the estimate with pamfinger simulate --params FITTED.ini at tighter "
+              "tolerances or a larger solver.max_steps)\n",
+              pre, base_name(runs[k].data->path), w, res->guard_target_N[k] / PF_GUARD_TARGET_ATOL);
+  }
+}
+
+char *pf_id_guard_text(const pf_id_result *res, const pf_id_run *runs, int nruns, char *buf, size_t len) {
+  if (!buf || len == 0) return buf;
+  buf[0] = '\0';
+  sbuf s = {buf, 0, len};
+  guard_lines(&s, "", res, runs, nruns);
+  return buf;
+}
+
 static void starts_table(sbuf *s, const pf_id_result *res) {
   char nm[64];
   sb_printf(s, "starts (%d tried, %d finished, %d reached the best cost within %.0e; best = "
@@ -369,6 +397,7 @@ char *pf_id_summary_text(const pf_id_result *res, const pf_id_run *runs, int nru
             res->s2, res->s2_expected, res->s2_lo, res->s2_hi, res->rmse_force_N);
   misfit_lines(&s, res, runs, nruns);
   angle_lines(&s, res, runs, nruns);
+  guard_lines(&s, "WARNING: ", res, runs, nruns);
   for (int k = 0; k < nruns && k < res->nruns; k++)
     sb_printf(&s, "residuals %s: lag-1 autocorrelation %.3f, Durbin-Watson %.3f, edge RMS ratio %.3g\n",
               base_name(runs[k].data->path), res->mf[k].lag1, res->mf[k].dw, res->mf[k].edge_ratio);

@@ -351,6 +351,14 @@ typedef struct pf_id_result {
   int best_start;               /* 0-based index of the best start (0 = the given start) */
   int nruns;
   pf_id_quality run[PF_ID_MAXRUNS]; /* at the estimate */
+  /* the accuracy guard (model/pf_model.h, docs/model.md section 9) on each run's
+   * simulation at the estimate (the one the residuals, run[] and the report's plots use) */
+  int guard[PF_ID_MAXRUNS];     /* pf_sim_stats.guard: PF_GUARD_* bits, 0 when the guard saw
+                                   no risk; PF_GUARD_WARN: that run's model F may be off by
+                                   more than guard_target_N[k] (so the fit to it too) */
+  double guard_target_N[PF_ID_MAXRUNS]; /* the guard's target there: PF_GUARD_TARGET_ATOL x
+                                   the solver.atol identify simulated at (fit_rtol), N */
+  int nguard_warned;            /* runs with PF_GUARD_WARN */
   /* cost accounting (bench): simulations of one run count 1 each */
   long n_sims;                  /* all simulations, all starts */
   long n_residual_evals;        /* residual-only evaluations of the whole data set */
@@ -401,6 +409,13 @@ typedef struct pf_id_result {
   int verdict;                  /* PF_ID_VERDICT_* */
   char verdict_msg[1024];       /* why (one line per reason), "" when ok */
 } pf_id_result;
+
+/* The accuracy guard's warnings on the simulations at the estimate (res->guard), in the
+ * words of pf_guard_warning, one line per warned run ("accuracy guard: FILE: F may be off
+ * by more than ..."), each ending in '\n', into buf (len >= 1; truncated to fit; "" when
+ * no run was warned about). runs/nruns name the files (as given to pf_identify). Returns
+ * buf; res, runs and buf must not be NULL. */
+char *pf_id_guard_text(const pf_id_result *res, const pf_id_run *runs, int nruns, char *buf, size_t len);
 
 /* ---------------------------------------------------------------- Fisher information */
 

@@ -40,3 +40,10 @@ if(TARGET test_identify_fdguard)
   target_compile_definitions(test_identify_fdguard PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   set_tests_properties(test_identify_fdguard PROPERTIES TIMEOUT 120)
 endif()
+
+# test_identify_guardwarn: identify names the accuracy guard's warnings on its simulations
+# at the estimate; reads datasets/synthetic/steps_clean.csv from the source tree.
+if(TARGET test_identify_guardwarn)
+  target_compile_definitions(test_identify_guardwarn PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  set_tests_properties(test_identify_guardwarn PROPERTIES TIMEOUT 120)
+endif()
