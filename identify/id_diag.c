@@ -228,6 +228,12 @@ static void verdict(pf_id_result *res, const pf_id_options *o) {
                            "estimate", pf_param_info(res->idx[j])->name, v, o->fail_range, s);
     }
   if (res->misfit) warn = 1, why(res, "the model does not fit the data well (misfit warnings)");
+  /* a trace at the estimate that the guard could not bring within its target makes the
+   * residuals, and so the estimate and its intervals, uncertain by more than they say */
+  if (res->nguard_warned)
+    warn = 1, why(res, "the accuracy guard warned about the simulation at the estimate of %d "
+                       "run(s): the model trace there may be off by more than its target",
+                  res->nguard_warned);
   if (res->misfit & PF_ID_MISFIT_AUTOCORR) /* a model error or coloured sensor noise */
     why(res, "serially correlated residuals: the intervals may be too narrow (with force noise "
              "correlated over 20-50 ms, 92-100 %% of the 95 %% intervals held the truth, "

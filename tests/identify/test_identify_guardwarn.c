@@ -105,6 +105,13 @@ static void one_case(pf_run_data *d, int light, const char *tmp) {
   CHECK(res.guard[0] == g_est);
   CHECK(!!(res.guard[0] & PF_GUARD_WARN) == light);
   CHECK(res.nguard_warned == light);
+  /* a guard warning is never an "ok" verdict, and the verdict says why */
+  if (light) {
+    CHECK(res.verdict != PF_ID_VERDICT_OK);
+    CHECK_STR_CONTAINS(res.verdict_msg, "the accuracy guard warned about the simulation at the estimate");
+  } else {
+    CHECK(!strstr(res.verdict_msg, "accuracy guard"));
+  }
 
   char text[4096];
   pf_id_guard_text(&res, &run, 1, text, sizeof text);
