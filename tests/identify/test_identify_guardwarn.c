@@ -10,7 +10,8 @@
  *   - the default controller: no warning, guard[0] without PF_GUARD_WARN, no such text.
  * Each result's guard[0] must also equal the guard bits of a plain simulation at the
  * estimate (the field is that run's, not a leftover of the fit). Assumes PF_SOURCE_DIR
- * points at the source tree (set by CMake); writes its reports under a mkdtemp directory.
+ * points at the source tree (set by CMake); writes its reports under a scratch directory
+ * (pf_test_scratch_dir, removed at the end).
  */
 #include "pf_identify.h"
 #include "pf_math.h"
@@ -55,18 +56,6 @@ static int simulate(const pf_params *pin, pf_run_data *d, int store) {
   pf_model_destroy(m);
   pf_sim_destroy(s);
   return g;
-}
-
-static char *slurp(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  const long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *b = n >= 0 ? malloc((size_t)n + 1) : NULL;
-  if (b) b[fread(b, 1, (size_t)n, f)] = '\0';
-  fclose(f);
-  return b;
 }
 
 static void one_case(pf_run_data *d, int light, const char *tmp) {
@@ -125,7 +114,7 @@ static void one_case(pf_run_data *d, int light, const char *tmp) {
   CHECK(pf_id_write_report(dir, &in, &res, &err) == PF_OK);
   char path[1300];
   snprintf(path, sizeof path, "%s/report.md", dir);
-  char *rep = slurp(path);
+  char *rep = pf_test_slurp(path);
   CHECK(rep != NULL);
   if (light) {
     CHECK_STR_CONTAINS(text, "accuracy guard: steps_clean.csv: the model trace at the estimate");
@@ -154,13 +143,12 @@ int main(void) {
   size_t n = 0;
   while (n < d.n && d.time_s[n] <= T_END_S) n++;
   d.n = n;
-  char tmp[] = "/tmp/pf_guardwarn_XXXXXX";
-  CHECK(mkdtemp(tmp) != NULL);
-  one_case(&d, 1, tmp);
-  one_case(&d, 0, tmp);
-  char cmd[1100];
-  snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
-  CHECK(system(cmd) == 0);
+  char tmp[1024];
+  if (pf_test_scratch_dir("guardwarn", tmp, sizeof tmp)) {
+    one_case(&d, 1, tmp);
+    one_case(&d, 0, tmp);
+    pf_test_rm_rf(tmp);
+  }
   pf_run_free(&d);
   PF_TEST_END();
 }
