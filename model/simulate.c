@@ -53,6 +53,12 @@
  * fraction of its length past the estimated kink. */
 #define PF_KINK_TRIES 3
 #define PF_KINK_EPS 1e-3
+/* NY rounded up to even: the integrator's rows (rk_run) are 16-byte aligned, so that
+ * their pairs of lanes load as aligned operands of the arithmetic; the padding lane is 0
+ * in every row (pf__sim_run clears the rows, and only NY lanes are ever written). */
+#define NYP 6
+_Static_assert(NYP == NY + 1 && NYP % 2 == 0, "NYP: NY rounded up to even");
+
 /* The state components, for messages. */
 static const char *const state_names[NY] = {
     "valve output pressure p1", "rate of the valve output pressure dp1/dt",
@@ -107,6 +113,10 @@ static void error_scales(const pf_model *m, const pf_sim *s, double *atol, doubl
     atol[i] = p->solver.atol * nominal[i];
     off[i] = i == 2 ? p->environment.p_atm : 0.0;
     cap[i] = i == 3 && Ki > 0.0 ? 0.0 : PF_RTOL_SPAN_N * nominal[i];
+  }
+  for (int i = NY; i < NYP; i++) { /* the padding lane of rk_error_bs32: |0| / (1 + 0) */
+    atol[i] = 1.0;
+    off[i] = cap[i] = 0.0;
   }
 }
 
@@ -219,6 +229,20 @@ static inline __attribute__((always_inline)) void put_state(pf_sim *s, size_t k,
   s->ys.zD[k] = zD;
 }
 
+/* The four columns put_state writes, in restrict locals for a loop over samples (a store
+ * through them does not make the compiler reload the workspace's pointers). */
+typedef struct state_cols {
+  double *restrict p1, *restrict Pmu, *restrict zI, *restrict zD;
+} state_cols;
+
+static inline __attribute__((always_inline)) void put_cols(const state_cols *o, size_t k, double p1, double Pmu,
+                                                           double zI, double zD) {
+  o->p1[k] = p1;
+  o->Pmu[k] = Pmu;
+  o->zI[k] = zI;
+  o->zD[k] = zD;
+}
+
 /* The state's cubic Hermite on a step of size h from (y0, f0) to (y1, f1) in powers of th:
  * out_i = y0_i + th (c1_i + th (c2_i + th c3_i)) with c1 = h f0, c2 = 3 d - 2 h f0 - h f1,
  * c3 = h f0 + h f1 - 2 d, d = y1 - y0 (the interpolant of dense(), in the form that costs
@@ -252,10 +276,11 @@ static inline double hermite_comp(double th, double h, double y0, double y1, dou
 }
 
 /* The state at th from hermite_coeffs, into sample k (put_state). */
-static inline __attribute__((always_inline)) void hermite_put(double th, const herm4 *H, pf_sim *s, size_t k) {
+static inline __attribute__((always_inline)) void hermite_put(double th, const herm4 *H, const state_cols *o,
+                                                              size_t k) {
   v2d v[2];
   for (int j = 0; j < 2; j++) v[j] = H->y0[j] + th * (H->c1[j] + th * (H->c2[j] + th * H->c3[j]));
-  put_state(s, k, v[1][0], v[0][0], v[0][1], v[1][1]);
+  put_cols(o, k, v[1][0], v[0][0], v[0][1], v[1][1]);
 }
 
 /* Where, as a fraction of the step, the first switching function changes sign (linear
@@ -314,6 +339,12 @@ static double inv_cbrt(double en) {
 /* en^(-1/(q+1)): inv_cbrt for the 3(2) pair (much cheaper than pow), pow otherwise. */
 static double errfac(const rk_tab *tb, double en, double expo) {
   return tb->order_low == 2 ? inv_cbrt(en) : pow(en, -expo);
+}
+
+/* The step factor after a rejected step with error norm en > 1. */
+static inline double reject_factor(const rk_tab *tb, double en, double expo, int hot) {
+  const double fac = 0.9 * (hot ? inv_cbrt(en) : errfac(tb, en, expo));
+  return fac < 0.2 ? 0.2 : fac;
 }
 
 /* ---------------------------------------------------------------- sensitivities */
@@ -1023,7 +1054,7 @@ static inline __attribute__((always_inline)) size_t outputs_pairs(const ctx *c, 
  * after the run instead of a call per sample inside the step loop (where every output
  * value was spilled around the stages); outputs_held then sets the samples at which the
  * command was held at a valve limit while sliding. */
-static void outputs(const ctx *c) {
+static inline __attribute__((always_inline)) void outputs(const ctx *c) {
   pf_sim *s = c->s;
   pf__trace_w *tr = &s->tr;
   const pf_samp *o = &s->samp;
@@ -1055,9 +1086,9 @@ static void outputs_held(const ctx *c) {
 /* Integrator state of one run. S, Stmp, S1, So and KS (7 stages) hold the
  * sensitivities (nS = NY np components each) in the workspace's swork. */
 typedef struct rk_run {
+  _Alignas(16) double y[NYP], ytmp[NYP], y1[NYP], yo[NYP], K[7][NYP];
   const rk_tab *tb;
   double t, h;
-  double y[NY], ytmp[NY], y1[NY], yo[NY], K[7][NY];
   int nS;
   double *S, *Stmp, *S1, *So, *KS;
   double g0[NG], g1[NG]; /* switching functions at the start and the end of the step */
@@ -1179,7 +1210,7 @@ static int rk_stages_any(ctx *c, rk_run *R) {
     if (st != PF_OK) return st;
   }
   /* FSAL: the last stage is evaluated at y1 */
-  memcpy(R->y1, R->ytmp, sizeof R->y1);
+  memcpy(R->y1, R->ytmp, sizeof(double) * NY);
   if (R->nS) memcpy(R->S1, R->Stmp, sizeof(double) * (size_t)R->nS);
   return PF_OK;
 }
@@ -1230,15 +1261,16 @@ static double rk_error(const rk_run *R, const double *atol, const double *off, c
   return en < 1e10 ? en : 1e10; /* NaN too */
 }
 
-/* rk_error for Bogacki-Shampine (the hot path), components 0-3 in two pairs: the same
- * numbers. */
+/* rk_error for Bogacki-Shampine (the hot path), the components in three pairs of lanes
+ * (the sixth, padding, lane is 0 in every row and has atol 1, off and cap 0, so its
+ * ratio is 0): the same numbers. */
 _Static_assert(NY == 5, "rk_error_bs32 and hermite_put are written for 5 states");
 static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *R, const double *atol,
                                                                   const double *off, const double *cap,
                                                                   double rtol) {
   const double e0 = BS32.e[0], e1 = BS32.e[1], e2 = BS32.e[2], e3 = BS32.e[3], h = R->h;
   v2d en2 = {0.0, 0.0};
-  for (int i = 0; i < 4; i += 2) {
+  for (int i = 0; i < NYP; i += 2) { /* the padding lane (0 in every row) adds 0 */
     const v2d E = e0 * v2_ld(&R->K[0][i]) + e1 * v2_ld(&R->K[1][i]) + e2 * v2_ld(&R->K[2][i]) +
                   e3 * v2_ld(&R->K[3][i]);
     const v2d o = v2_ld(off + i);
@@ -1248,13 +1280,7 @@ static inline __attribute__((always_inline)) double rk_error_bs32(const rk_run *
     const v2d r = v2_abs(E * h) / sc;
     en2 = v2_max(r, en2);
   }
-  double en = en2[1] > en2[0] ? en2[1] : en2[0];
-  const int i = 4;
-  const double E = e0 * R->K[0][i] + e1 * R->K[1][i] + e2 * R->K[2][i] + e3 * R->K[3][i];
-  const double a0 = fabs(R->y[i] - off[i]), a1 = fabs(R->y1[i] - off[i]);
-  const double a = a0 > a1 ? a0 : a1;
-  const double r = fabs(E * h) / (atol[i] + rtol * (a < cap[i] ? a : cap[i]));
-  if (r > en) en = r;
+  const double en = en2[1] > en2[0] ? en2[1] : en2[0];
   return en < 1e10 ? en : 1e10; /* NaN too */
 }
 
@@ -1276,24 +1302,27 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
     if (tb == &BS32 && !nS) { /* the hot path: the state the outputs read, by its Hermite */
       herm4 hc;
       hermite_coeffs(R->h, R->y, R->y1, R->K[0], R->K[3], &hc);
+      const state_cols o = {s->tr.p1_Pa, s->ys.Pmu, s->ys.zI, s->ys.zD};
+      const double *restrict ts = s->t, t0 = R->t, h = R->h;
+      const size_t n = s->n;
       do {
-        const double th = (s->t[k] - R->t) / R->h;
+        const double th = (ts[k] - t0) / h;
         if (th >= 1.0)
-          put_state(s, k, R->y1[0], R->y1[2], R->y1[3], R->y1[4]);
+          put_cols(&o, k, R->y1[0], R->y1[2], R->y1[3], R->y1[4]);
         else
-          hermite_put(th, &hc, s, k);
-      } while (++k < s->n && s->t[k] <= tlim);
+          hermite_put(th, &hc, &o, k);
+      } while (++k < n && ts[k] <= tlim);
     } else {
       do {
         const double th = (s->t[k] - R->t) / R->h;
         if (th >= 1.0) {
-          memcpy(R->yo, R->y1, sizeof R->yo);
+          memcpy(R->yo, R->y1, sizeof(double) * NY);
           if (nS) memcpy(R->So, R->S1, sizeof(double) * (size_t)nS);
         } else {
           if (tb == &BS32) /* the numbers of the hot path above: the state does not depend on nS */
             for (int i = 0; i < NY; i++) R->yo[i] = hermite_comp(th, R->h, R->y[i], R->y1[i], R->K[0][i], R->K[3][i]);
           else
-            dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NY, R->yo);
+            dense(tb, th, R->h, NY, R->y, R->y1, &R->K[0][0], NYP, R->yo);
           if (nS) dense(tb, th, R->h, nS, R->S, R->S1, R->KS, nS, R->So);
         }
         const int st = store(c, k, R->yo, R->So, err);
@@ -1314,8 +1343,8 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
                          "t = %.6g s: the %s is not finite (check the parameters' magnitudes)", tn,
                          state_names[i]);
   R->t = (*next >= s->n) ? s->t[s->n - 1] : tn;
-  memcpy(R->y, R->y1, sizeof R->y);
-  memcpy(R->K[0], R->K[hot ? 3 : tb->stages - 1], sizeof R->K[0]);
+  memcpy(R->y, R->y1, sizeof(double) * NY);
+  memcpy(R->K[0], R->K[hot ? 3 : tb->stages - 1], sizeof(double) * NY);
   memcpy(R->g0, R->g1, sizeof R->g0);
   if (nS) {
     memcpy(R->S, R->S1, sizeof(double) * (size_t)nS);
@@ -1424,21 +1453,30 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       continue;
     }
     const double en = hot || R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
-    if (en <= 1.0) {
-      /* A kink inside the step: end the step just past it instead, so that only the
-       * step's last stage (no weight in the solution) lies beyond it and the next step
-       * starts on the new branch. The secant estimate is refined by the retries. */
-      const double th = kink_fraction(R->g0, R->g1);
-      if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-        const double eps = max2(PF_KINK_EPS * R->h, hmin_at(R->t));
-        const double hk = th * R->h + eps;
-        if (hk < R->h - eps) {
-          if (kink_tries++ == 0) h_plan = R->h;
-          R->h = hk;
+    /* A kink inside the step: end the step just past it instead, so that only the step's
+     * last stage (no weight in the solution) lies beyond it and the next step starts on
+     * the new branch. The secant estimate is refined by the retries. A rejected step that
+     * straddles a kink is retried the same way, however short a step its error asks for:
+     * that error comes from the kink, and a step that ends there is smooth (if it is
+     * rejected too, the kink sits at its end and the error's factor applies). */
+    const double th = kink_fraction(R->g0, R->g1);
+    if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
+      const double eps = max2(PF_KINK_EPS * R->h, hmin_at(R->t));
+      const double hk = th * R->h + eps;
+      if (hk < R->h - eps) {
+        /* the step to resume after it: this one, or the error's retry of a rejected one */
+        if (kink_tries++ == 0) h_plan = en <= 1.0 ? R->h : R->h * reject_factor(R->tb, en, expo, hot);
+        R->h = hk;
+        if (en <= 1.0)
           s->st.kinks++;
-          continue;
+        else {
+          s->st.rejected++;
+          rejected_last = 1;
         }
+        continue;
       }
+    }
+    if (en <= 1.0) {
       const int near = ai && !c->slide ? near_valve_limit(R->g0, R->g1) : 0;
       const size_t k0 = next;
       if ((st = rk_accept(c, R, &next, hot, err)) != PF_OK) return st;
@@ -1458,9 +1496,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       kink_tries = 0;
       rejected_last = 0;
     } else {
-      double fac = 0.9 * (hot ? inv_cbrt(en) : errfac(R->tb, en, expo));
-      if (fac < 0.2) fac = 0.2;
-      R->h *= fac;
+      R->h *= reject_factor(R->tb, en, expo, hot);
       s->st.rejected++;
       rejected_last = 1;
     }
@@ -1477,10 +1513,11 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   if (st != PF_OK) return st;
   ctx c = {m, s, isnan(p->object.alpha_contact) ? s->a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
   rk_run R;
+  memset(&R, 0, sizeof R); /* the padding lanes (NYP) stay 0 */
   R.tb = p->solver.method == PF_METHOD_DP54 ? &DP54 : &BS32;
   R.nS = NY * s->np;
   R.S = s->swork; R.Stmp = R.S + R.nS; R.S1 = R.Stmp + R.nS; R.So = R.S1 + R.nS; R.KS = R.So + R.nS;
-  double atol[NY], off[NY], cap[NY];
+  _Alignas(16) double atol[NYP], off[NYP], cap[NYP];
   error_scales(m, s, atol, off, cap);
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
