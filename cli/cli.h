@@ -69,7 +69,10 @@ typedef struct cli_sets {
   const char *v[256];
   int n;
 } cli_sets;
-/* Adds one assignment; returns CLI_USAGE (with message) if there are too many. */
+/* Adds one assignment; returns CLI_USAGE (with message) if there are too many, or if an
+ * earlier one sets the same parameter (also by its short name: E and muscle.E), which
+ * would be overridden silently. Blanks around the key and the value are ignored, as in a
+ * parameter file ("muscle.E = 1 MPa" is the line of a file and a valid assignment). */
 int cli_sets_add(const cli_ctx *c, cli_sets *s, const char *assignment);
 
 /* Defaults, then FILE (may be NULL), then the --set list; errors are printed. */
@@ -168,9 +171,18 @@ typedef struct cli_getopt {
   const struct option *opts;
   char shorts[8]; /* ":qvh" or ":qh" */
   int help, rc;
+  unsigned char given[256]; /* given[val] = 1 once the option of that val was read */
 } cli_getopt;
 void cli_getopt_init(cli_getopt *g, cli_ctx *c, int argc, char **argv, const struct option *opts);
 int cli_getopt_next(cli_getopt *g);
+/* 1 if the option --NAME of g's table was given (read by cli_getopt_next so far). */
+int cli_given(const cli_getopt *g, const char *name);
+/* An option that would be ignored is a usage error, never silently accepted (a user who
+ * gives --samples 1000 to a method that takes no samples believes the run used them):
+ * for the first option of the comma-separated list `names` ("samples,boot") that was
+ * given, prints "--NAME has no effect WHY" (why: " with --method local (it is read by
+ * morris and sobol)") and returns CLI_USAGE; CLI_OK if none was given. */
+int cli_no_effect(const cli_getopt *g, const char *names, const char *why);
 #define CLI_OPTS_QUIET_HELP {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}
 #define CLI_OPTS_QUIET_VERBOSE_HELP                                                            \
   {"quiet", no_argument, 0, 'q'}, {"verbose", no_argument, 0, 'v'}, {"help", no_argument, 0, 'h'}

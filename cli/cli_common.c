@@ -129,9 +129,31 @@ void cli_progress_end(cli_progress *p) {
   cli_debug(p->c, "%s: %.0f/%.0f in %s", p->label, p->done, p->total, d);
 }
 
+/* The parameter index an assignment "KEY=VALUE" names (blanks around KEY ignored, as
+ * pf_params_set_text does; short names resolved), -1 if none: its errors are reported
+ * when the list is applied. */
+static int set_param_index(const char *a) {
+  const char *eq = strchr(a, '='), *e = eq;
+  if (!eq) return -1;
+  while (a < eq && isspace((unsigned char)*a)) a++;
+  while (e > a && isspace((unsigned char)e[-1])) e--;
+  char name[128];
+  if ((size_t)(e - a) >= sizeof name) return -1;
+  memcpy(name, a, (size_t)(e - a));
+  name[e - a] = '\0';
+  return pf_param_lookup(name, NULL);
+}
+
 int cli_sets_add(const cli_ctx *c, cli_sets *s, const char *a) {
   if (s->n >= (int)(sizeof s->v / sizeof s->v[0]))
     return cli_usage_error(c, "too many --set options (at most %d)", (int)(sizeof s->v / sizeof s->v[0]));
+  /* one value per parameter, as in a parameter file (a duplicate key there is an error):
+   * of two, one would be ignored silently */
+  const int idx = set_param_index(a);
+  for (int j = 0; idx >= 0 && j < s->n; j++)
+    if (set_param_index(s->v[j]) == idx)
+      return cli_usage_error(c, "--set '%s' and --set '%s' both set %s; give it once", s->v[j], a,
+                             pf_param_info(idx)->name);
   s->v[s->n++] = a;
   return CLI_OK;
 }
@@ -455,6 +477,8 @@ int cli_getopt_next(cli_getopt *g) {
     const int ch = getopt_long(g->argc, g->argv, g->shorts, g->opts, NULL);
     if (ch == -1) {
       if (optind < g->argc) g->rc = cli_usage_error(g->c, "unexpected argument '%s'", g->argv[optind]);
+      else if (g->given['q'] && g->given['v']) /* else one of them would be ignored */
+        g->rc = cli_usage_error(g->c, "--quiet and --verbose exclude each other; give one");
       return CLI_GETOPT_END;
     }
     if (ch == ':' || ch == '?') {
@@ -464,6 +488,7 @@ int cli_getopt_next(cli_getopt *g) {
     /* 0: an option with a flag pointer, which getopt_long has already stored; not the end
      * of the options (the remaining ones must still be read) and nothing for the caller */
     if (ch == 0) continue;
+    g->given[(unsigned char)ch] = 1;
     if (!strchr(g->shorts + 1, ch)) return ch; /* the caller's option */
     if (ch == 'h') {
       g->help = 1;
@@ -472,6 +497,23 @@ int cli_getopt_next(cli_getopt *g) {
     if (ch == 'q') g->c->quiet = 1, g->c->tty = 0;
     else g->c->verbose = 1;
   }
+}
+
+int cli_given(const cli_getopt *g, const char *name) {
+  for (const struct option *o = g->opts; o->name; o++)
+    if (!strcmp(o->name, name)) return !o->flag && o->val > 0 && o->val < 256 && g->given[o->val];
+  return 0;
+}
+
+int cli_no_effect(const cli_getopt *g, const char *names, const char *why) {
+  for (const char *s = names; *s;) {
+    const size_t n = strcspn(s, ",");
+    char name[64];
+    snprintf(name, sizeof name, "%.*s", (int)(n < sizeof name ? n : sizeof name - 1), s);
+    if (cli_given(g, name)) return cli_usage_error(g->c, "--%s has no effect%s", name, why);
+    s += n + (s[n] == ',');
+  }
+  return CLI_OK;
 }
 
 int cli_once(const cli_ctx *c, const char **slot, const struct option *opts, int ch) {

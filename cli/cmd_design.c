@@ -119,7 +119,10 @@ static int parse_qty(const cli_ctx *c, const char *opt, const char *text, const 
                      double lo, double hi, double *v) {
   char *end;
   const double x = pf_strtod_decimal(text, &end);
-  if (end == text || !isfinite(x) || cli_edge_space(text))
+  if (end != text && !isfinite(x) && !cli_edge_space(text)) /* 1e400, inf: not "no number" */
+    return cli_usage_error(c, "%s '%s': not a finite number (expected %g to %g %s)", opt, text,
+                           lo / u[0].scale, hi / u[0].scale, u[0].name);
+  if (end == text || cli_edge_space(text))
     return cli_usage_error(c, "%s '%s': expected a number with a unit (%s)%s", opt, text, u[0].name,
                            cli_edge_space(text) ? ", without spaces around them" : "");
   while (*end == ' ') end++;
@@ -282,6 +285,14 @@ static int parse_args(cli_ctx *c, int argc, char **argv, dargs *a) {
   if (a->o.closed && a->alpha_set)
     return cli_usage_error(c, "--alpha1: with --drive closed the design moves alpha_1; give --alpha1-range");
   if (a->truth && !a->verify) return cli_usage_error(c, "--truth needs --verify");
+  /* the set-points are optimised only in replay over an alpha_1 range (else ignored) */
+  if (a->alpha_set && cli_no_effect(&g, "setpoints", " with --alpha1 (one fixed set-point; it is read with --alpha1-range)"))
+    return CLI_USAGE;
+  if (a->o.closed && cli_no_effect(&g, "setpoints", " with --drive closed (the levels are the alpha_1 set-points; it is read by replay)"))
+    return CLI_USAGE;
+  if (cli_given(&g, "setpoints") && a->o.setpoints > a->o.levels)
+    return cli_usage_error(c, "--setpoints %d: more set-points than --levels %d (each set-point is held for "
+                              "at least one level)", a->o.setpoints, a->o.levels);
   if (a->rcov && a->o.robust < 2) return cli_usage_error(c, "--robust-cov needs --robust N with N >= 2");
   if (a->rcov && a->box_set) return cli_usage_error(c, "--robust-box and --robust-cov exclude each other");
   if (a->box_set && a->o.robust < 2) /* the box would be ignored silently */

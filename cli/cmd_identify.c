@@ -51,7 +51,7 @@ static void help(void) {
       "                     (E=0.5MPa:2MPa); an empty side keeps the default (repeatable).\n"
       "                     Defaults: the model's admissible range, > 0 ends as 1e-3 x start\n"
       "  --loss KIND:A      robust loss on the weighted residuals: none, huber:A, cauchy:A,\n"
-      "                     softl1:A (A in units of sigma); default none\n"
+      "                     softl1:A (A in units of sigma, 1 when omitted); default none\n"
       "  --sigma LIST       noise levels: force_N=0.05 (N), pmu_Pa=500, p1_Pa=500 (Pa); a\n"
       "                     pressure channel with sigma 'off' is not fitted; the measured\n"
       "                     angle's error: alpha1_step_deg=0.09 (encoder quantisation step)\n"
@@ -67,7 +67,7 @@ static void help(void) {
       "  --validate RUN.csv score the fitted parameters on another run (repeatable)\n"
       "  --starts N         N starts: the given one plus N-1 Latin hypercube points around it\n"
       "                     inside the bounds (fixed seed, --seed); keeps the best; default 1\n"
-      "  --seed S           seed of the Latin hypercube (default 12345)\n"
+      "  --seed S           seed of the Latin hypercube (default 12345; needs --starts >= 2)\n"
       "  --threads T        worker threads, 0 = all cores (default 0): the starts run in\n"
       "                     parallel (--starts > 1), else the Jacobian's simulations; results\n"
       "                     do not depend on T\n"
@@ -153,6 +153,8 @@ static int parse_loss(const cli_ctx *c, const char *arg, pf_id_options *o) {
     snprintf(opt, sizeof opt, "--loss %s: the scale A", buf);
     if (cli_parse_double(c, opt, colon + 1, 0, HUGE_VAL, CLI_OPEN_LO, &a)) return CLI_USAGE;
   }
+  if (!strcmp(buf, "none") && colon)
+    return cli_usage_error(c, "--loss '%s': the plain least squares (none) have no scale A", arg);
   if (!strcmp(buf, "none")) o->loss = PF_LSQ_LOSS_NONE;
   else if (!strcmp(buf, "huber")) o->loss = PF_LSQ_LOSS_HUBER;
   else if (!strcmp(buf, "cauchy")) o->loss = PF_LSQ_LOSS_CAUCHY;
@@ -256,6 +258,9 @@ static int parse_args(cli_ctx *c, int argc, char **argv, id_args *a, int *help_s
   if (g.help) help();
   *help_shown = g.help;
   if (g.help || g.rc) return g.rc;
+  if (a->opt.starts < 2 &&
+      cli_no_effect(&g, "seed", " with one start (it seeds the Latin hypercube of --starts N, N >= 2)"))
+    return CLI_USAGE;
   if (a->ndata == 0) return cli_usage_error(c, "--data RUN.csv is required");
   if (!a->out) return cli_usage_error(c, "--out FITTED.ini is required");
   return CLI_OK;

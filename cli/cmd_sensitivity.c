@@ -87,10 +87,15 @@ static int parse_vary(const cli_ctx *c, const char *spec, pf_study_param *sp) {
   double lo, hi;
   char adm[128];
   snprintf(adm, sizeof adm, "%s%.6g, %.6g%s %s", d->lo_open ? "(" : "[", d->lo, d->hi, d->hi_open ? ")" : "]", d->unit);
-  if (pf_param_parse(idx, f[0], &lo, &err) != PF_OK)
-    return cli_usage_error(c, "--vary %s: LO: %s (admissible range %s)", d->name, err.msg, adm);
-  if (pf_param_parse(idx, f[1], &hi, &err) != PF_OK)
-    return cli_usage_error(c, "--vary %s: HI: %s (admissible range %s)", d->name, err.msg, adm);
+  /* a value out of range names the range itself (PF_ERR_INVALID); text that is no value
+   * (PF_ERR_PARSE) gets it added */
+  for (int e = 0; e < 2; e++) {
+    const int st = pf_param_parse(idx, f[e], e ? &hi : &lo, &err);
+    if (st != PF_OK)
+      return cli_usage_error(c, "--vary %s: %s: %s%s%s%s", d->name, e ? "HI" : "LO", err.msg,
+                             st == PF_ERR_PARSE ? " (admissible range " : "", st == PF_ERR_PARSE ? adm : "",
+                             st == PF_ERR_PARSE ? ")" : "");
+  }
   int n = 0;
   if (nf == 3) {
     char opt[96];
@@ -104,6 +109,31 @@ static int parse_vary(const cli_ctx *c, const char *spec, pf_study_param *sp) {
   sp->hi = hi;
   sp->n = n;
   if (pf_study_param_check(sp, &err) != PF_OK) return cli_usage_error(c, "--vary: %s", err.msg);
+  return CLI_OK;
+}
+
+/* The options only some methods read: given to another method, a usage error (it would
+ * be ignored). --samples and --trajectories are one option (Morris trajectories). */
+static int method_options(const cli_getopt *g, int meth) {
+  static const struct {
+    const char *names;
+    unsigned methods; /* bit m: read by method m */
+    const char *readers;
+  } rule[] = {
+      {"samples", 1u << PF_STUDY_MORRIS | 1u << PF_STUDY_SOBOL, "morris and sobol"},
+      {"trajectories,levels", 1u << PF_STUDY_MORRIS, "morris"},
+      {"boot", 1u << PF_STUDY_SOBOL, "sobol"},
+      {"seed", 1u << PF_STUDY_MORRIS | 1u << PF_STUDY_SOBOL, "morris and sobol"},
+      {"metric", 1u << PF_STUDY_GRID, "grid"},
+  };
+  if (cli_given(g, "samples") && cli_given(g, "trajectories"))
+    return cli_usage_error(g->c, "--samples and --trajectories are the same option (Morris trajectories); give one");
+  for (size_t i = 0; i < sizeof rule / sizeof rule[0]; i++) {
+    if (rule[i].methods >> meth & 1u) continue;
+    char why[128];
+    snprintf(why, sizeof why, " with --method %s (it is read by %s)", pf_study_method_name(meth), rule[i].readers);
+    if (cli_no_effect(g, rule[i].names, why)) return CLI_USAGE;
+  }
   return CLI_OK;
 }
 
@@ -222,7 +252,7 @@ static int study_failures(cli_ctx *c, const pf_study *st) {
 int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   cli_ctx c;
   cli_init(&c, "sensitivity", outer);
-  const char *pfile = NULL, *in = NULL, *rep = NULL, *csv = NULL, *method = "local", *metric = NULL;
+  const char *pfile = NULL, *in = NULL, *rep = NULL, *csv = NULL, *method = NULL, *metric = NULL;
   const char *columns = NULL;
   const char *vary[PF_STUDY_MAX_K];
   int nvary = 0;
@@ -253,7 +283,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
       if (nvary >= PF_STUDY_MAX_K) return cli_usage_error(&c, "at most %d --vary options", PF_STUDY_MAX_K);
       vary[nvary++] = optarg;
       break;
-    case 'm': method = optarg; break;
+    case 'm': if (cli_once(&c, &method, opts, ch)) return CLI_USAGE; break;
     case 'n': case 'R': if (cli_parse_long(&c, ch == 'n' ? "--samples" : "--trajectories", optarg, 1, 1L << 24, &samples)) return CLI_USAGE; break;
     case 'L': if (cli_parse_long(&c, "--levels", optarg, 2, 1000, &levels)) return CLI_USAGE; break;
     case 'B': if (cli_parse_long(&c, "--boot", optarg, 0, 100000, &boot)) return CLI_USAGE; break;
@@ -271,8 +301,9 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   }
   if (g.help) help();
   if (g.help || g.rc) return g.rc;
-  const int meth = pf_study_method_parse(method);
+  const int meth = pf_study_method_parse(method ? method : "local");
   if (meth < 0) return cli_usage_error(&c, "--method '%s': expected local, sweep, grid, morris or sobol", method);
+  if (method_options(&g, meth) != CLI_OK) return CLI_USAGE;
   if (!in) return cli_usage_error(&c, "--input IN.csv is required");
   if (levels % 2) return cli_usage_error(&c, "--levels %ld: the number of Morris levels must be even", levels);
   pf_study_options so;
@@ -291,6 +322,11 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
     k = pf_study_default_params(par, PF_STUDY_MAX_K);
     if (meth == PF_STUDY_GRID) { par[1] = par[3]; k = 2; } /* controller.Kp x spring.F_m0 */
   }
+  for (int q = 0; q < k; q++)
+    if (par[q].n > 0 && meth != PF_STUDY_SWEEP && meth != PF_STUDY_GRID)
+      return cli_usage_error(&c, "--vary %s=LO:HI:N: the number of points N has no effect with --method %s "
+                                 "(it is read by sweep and grid; give LO:HI)",
+                             pf_param_info(par[q].index)->name, pf_study_method_name(meth));
   if (meth == PF_STUDY_GRID && k != 2)
     return cli_usage_error(&c, "--method grid needs exactly two --vary parameters (got %d)", k);
 

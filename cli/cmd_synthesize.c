@@ -303,6 +303,7 @@ typedef struct syn_args {
   const char *fspec, *fset, *base, *out, *inout, *rep, *sum;
   cli_sets sets;
   const char *bounds[32];
+  int mode; /* 0 finger, 1 evaluate */
   int nb, objective, placement, drule, band;
   double margin, minsw, freq, pmax, dclear, k, mu0, mu1, q0, q1, frad, iclear, pad, hex;
   double hand_deg, hand_mm, band_v[4], rmse, dirmax, cmin, kfmin;
@@ -396,7 +397,17 @@ static int parse_syn_args(cli_ctx *c, int argc, char **argv, syn_args *a) {
   }
   if (r != CLI_OK) return r;
   if (g.help) help(0);
-  return g.help ? -1 : g.rc;
+  if (g.help || g.rc) return g.help ? -1 : g.rc;
+  /* options the sub-command would ignore are refused */
+  if (a->mode == 1 &&
+      cli_no_effect(&g, "out,input-out,seed,popsize,generations,bound",
+                    " with synthesize evaluate (it evaluates the linkage of --params and writes no "
+                    "linkage file; it is read by synthesize finger)"))
+    return CLI_USAGE;
+  if (a->objective != PF_SYN_OBJ_PATH &&
+      cli_no_effect(&g, "pip-ratio,mcp-range", " without --objective path (it sets the target path)"))
+    return CLI_USAGE;
+  return CLI_OK;
 }
 
 /* The finger of the command line; label describes it. */
@@ -663,6 +674,7 @@ int cmd_synthesize(int argc, char **argv, pf_outset *outer) {
                           &a.hand_mm, &a.rmse, &a.dirmax, &a.cmin, &a.kfmin};
   for (size_t i = 0; i < sizeof nan_fields / sizeof nan_fields[0]; i++) *nan_fields[i] = NAN;
   pf_syn_options_default(&a.o);
+  a.mode = mode;
   int r = parse_syn_args(&c, argc - 1, argv + 1, &a);
   if (r < 0) return CLI_OK; /* --help */
   if (r != CLI_OK) return r;

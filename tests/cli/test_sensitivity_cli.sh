@@ -28,8 +28,8 @@ expect 2 "did you mean controller.Kp" -- $PF identify --data in.csv --fit Kpp --
 expect 1 "did you mean controller.Kp" -- $PF simulate --input in.csv --output never.csv --set Kpp=1
 expect 2 "must be less than" -- $S --vary controller.Kp=1:0.1
 expect 2 "must be less than" -- $S --vary controller.Kp=0.5:0.5
-expect 2 "admissible range" -- $S --vary controller.Kp=-1:1
-expect 2 "admissible range" -- $S --vary spring.F_m0=-5N:20N
+expect 2 "controller.Kp = -1 is out of range (expected >= 0" -- $S --vary controller.Kp=-1:1
+expect 2 "spring.F_m0 = -5N is out of range (expected" -- $S --vary spring.F_m0=-5N:20N
 expect 2 "word option" -- $S --vary linkage.tendon=0:1
 expect 2 "expected" -- $S --vary controller.Kp
 expect 2 "expected" -- $S --vary controller.Kp=0.1

@@ -14,9 +14,12 @@ if(TARGET pf_identify)
   target_include_directories(test_design_goal PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   add_test(NAME test_design_goal COMMAND test_design_goal)
   # since its design runs 200 evaluations (not the default 800; see the test's comment) it
-  # needs 16-18 s of CPU in Release and 82 s under ASan+UBSan (57 s and 283 s before);
-  # 900 s in both: at a load of 9-12 on the shared 2-core machine 300 s was too little for
-  # the old budget (every landing between 17:30 and 17:55 UTC on 2026-12-15 timed out here,
-  # at 300.2 s). A timeout is a hang detector, not a speed test (bench/ measures speed)
-  set_tests_properties(test_design_goal PROPERTIES TIMEOUT 900)
+  # needs 16-18 s of CPU in Release and 82 s under ASan+UBSan. A timeout is a hang
+  # detector, not a speed test (bench/ measures speed): 300 s is 16x the Release CPU time
+  # (room for a load of 9-12 on the shared 2-core machine), 600 s under the sanitizers (7x)
+  if(PF_SANITIZE)
+    set_tests_properties(test_design_goal PROPERTIES TIMEOUT 600)
+  else()
+    set_tests_properties(test_design_goal PROPERTIES TIMEOUT 300)
+  endif()
 endif()
