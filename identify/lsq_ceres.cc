@@ -401,25 +401,29 @@ pf_status solve_impl(pf_lsq *p, const pf_lsq_options *oin, double *x, pf_lsq_sum
                   i, x[i], p->hi[i], p->lo[i], i, p->hi[i]);
   }
   std::vector<double> xw(x, x + n), r(static_cast<size_t>(m));
-  if (p->f(xw.data(), r.data(), p->user) != 0)
-    return fail(p, err, PF_ERR_INVALID,
-                "pf_lsq_solve: the residual function failed at the start point");
-  for (int i = 0; i < m; ++i)
-    if (!std::isfinite(r[i]))
-      return fail(p, err, PF_ERR_INVALID,
-                  "pf_lsq_solve: residual r[%d] = %g is not finite at the start point", i, r[i]);
-
   EvalStats stats;
   auto cost = std::make_unique<ShimCost>(p, o, &stats);
   {
-    // The Jacobian at the start must be computable too (else Ceres fails and logs).
+    // The residuals and the Jacobian at the start must be computable (else Ceres fails and
+    // logs): one evaluation of both (cached for Ceres' first request); only when it fails
+    // the residuals alone, to say which of the two failed (a user Jacobian's evaluation
+    // is often a simulation that gives the residuals too: checking them first cost one
+    // more per solve).
     std::vector<double> J(static_cast<size_t>(m) * n);
     const double *params[1] = {xw.data()};
     double *jacs[1] = {J.data()};
-    if (!cost->Evaluate(params, r.data(), jacs))
+    if (!cost->Evaluate(params, r.data(), jacs)) {
+      if (p->f(xw.data(), r.data(), p->user) != 0)
+        return fail(p, err, PF_ERR_INVALID,
+                    "pf_lsq_solve: the residual function failed at the start point");
+      for (int i = 0; i < m; ++i)
+        if (!std::isfinite(r[i]))
+          return fail(p, err, PF_ERR_INVALID,
+                      "pf_lsq_solve: residual r[%d] = %g is not finite at the start point", i, r[i]);
       return fail(p, err, PF_ERR_INVALID,
                   "pf_lsq_solve: the Jacobian (%s) failed or is not finite at the start point",
                   p->jac ? "user Jacobian" : "numeric differentiation");
+    }
     stats = EvalStats();
   }
 

@@ -324,40 +324,50 @@ static void fmt_range(int i, char *buf, size_t len) {
     snprintf(buf, len, "a finite number");
 }
 
+/* Which check of entry i value v (SI) fails: 0 none, else the CV_* of the message. */
+enum { CV_OK, CV_NONFINITE, CV_WORD, CV_PM1, CV_WHOLE, CV_RANGE };
+static int check_kind(const entry *e, double v) {
+  const pf_param_desc *d = &e->d;
+  if (isnan(v) && (e->flags & F_AUTO)) return CV_OK;
+  if (!isfinite(v)) return CV_NONFINITE;
+  if (d->kind == PF_PARAM_WORD) return (v != floor(v) || v < 0 || v >= nwords(e)) ? CV_WORD : CV_OK;
+  if ((e->flags & F_PM1) && v != 1 && v != -1) return CV_PM1;
+  if ((e->flags & F_WHOLE) && v != floor(v)) return CV_WHOLE;
+  const int bad = (d->lo_open ? !(v > d->lo) : !(v >= d->lo)) || (d->hi_open ? !(v < d->hi) : !(v <= d->hi));
+  return bad ? CV_RANGE : CV_OK;
+}
+
 /* Range and special checks of entry i for value v (SI). shown is the value as the user
- * wrote it (or NULL: then the display form is used); plain = 1 if it had no unit. */
+ * wrote it (or NULL: then the display form is used); plain = 1 if it had no unit. The
+ * display form is made only for a message (pf_model_create validates every entry). */
 static int check_value(int i, double v, const char *shown, int plain, pf_error *err) {
   const entry *e = &table[i];
   const pf_param_desc *d = &e->d;
+  const int kind = check_kind(e, v);
+  if (kind == CV_OK) return PF_OK;
   char sv[96], rg[160];
   if (!shown) {
     fmt_show(i, v, sv, sizeof sv);
     shown = sv;
   }
-  if (isnan(v) && (e->flags & F_AUTO)) return PF_OK;
-  if (!isfinite(v))
+  switch (kind) {
+  case CV_NONFINITE:
     return pf_seterr(err, PF_ERR_INVALID, "%s = %s is not a finite number", d->name, shown);
-  if (d->kind == PF_PARAM_WORD) {
-    if (v != floor(v) || v < 0 || v >= nwords(e)) {
-      word_list(e, rg, sizeof rg);
-      return pf_seterr(err, PF_ERR_INVALID, "%s = %s is not a valid option (expected %s)", d->name,
-                       shown, rg);
-    }
-    return PF_OK;
-  }
-  if ((e->flags & F_PM1) && v != 1 && v != -1)
+  case CV_WORD:
+    word_list(e, rg, sizeof rg);
+    return pf_seterr(err, PF_ERR_INVALID, "%s = %s is not a valid option (expected %s)", d->name,
+                     shown, rg);
+  case CV_PM1:
     return pf_seterr(err, PF_ERR_INVALID, "%s = %s is not allowed (expected +1 or -1)", d->name,
                      shown);
-  if ((e->flags & F_WHOLE) && v != floor(v))
+  case CV_WHOLE:
     return pf_seterr(err, PF_ERR_INVALID, "%s = %s is not a whole number", d->name, shown);
-  int bad = (d->lo_open ? !(v > d->lo) : !(v >= d->lo)) || (d->hi_open ? !(v < d->hi) : !(v <= d->hi));
-  if (bad) {
+  default:
     fmt_range(i, rg, sizeof rg);
     return pf_seterr(err, PF_ERR_INVALID, "%s = %s is out of range (expected %s)%s%s%s", d->name,
                      shown, rg, plain && d->unit[0] ? "; a number without a unit is in SI (" : "",
                      plain && d->unit[0] ? d->unit : "", plain && d->unit[0] ? ")" : "");
   }
-  return PF_OK;
 }
 
 /* Parses text for entry i into *v (SI); *plain = 1 if the text had no unit. No range

@@ -56,6 +56,7 @@ typedef struct pf_samp { /* one column per quantity (the outputs take two sample
   double *Fmu0, *dFmu; /* pf__muscle_terms at the sample's muscle length */
   double *A0;          /* tension at zero gauge pressure Fmu0 - spring force, N (chain_pt) */
   double *l;           /* muscle length, m (the outputs check its domain) */
+  double *iV;          /* 1 / V there, 1/m^3 (the time cubics' nodes read it, not the outputs) */
 } pf_samp;
 
 /* Per-segment time cubic (the hot path of the right-hand side): on input segment

@@ -122,7 +122,7 @@ static void steffen_coeffs(pf_sim *s) {
     const double si = (y[i + 1] - y[i]) / hi, sim1 = (y[i] - y[i - 1]) / him1;
     const double pi = (sim1 * hi + si * him1) / (him1 + hi);
     const double sg1 = sim1 < 0 ? -1.0 : 1.0, sg2 = si < 0 ? -1.0 : 1.0;
-    yp[i] = (sg1 + sg2) * fmin(fabs(sim1), fmin(fabs(si), 0.5 * fabs(pi)));
+    yp[i] = (sg1 + sg2) * min2(fabs(sim1), min2(fabs(si), 0.5 * fabs(pi)));
   }
   yp[n - 1] = (y[n - 1] - y[n - 2]) / (x[n - 1] - x[n - 2]);
   for (size_t i = 0; i + 1 < n; i++) {
@@ -489,10 +489,11 @@ pf_sim *pf_sim_create(size_t n_max, pf_error *err) {
     s->cc = malloc(n_max * sizeof(double));
     s->turn = malloc(n_max * sizeof(size_t));
     s->geo = malloc(n_max * sizeof(pf_geo));
-    s->samp_buf = malloc(6 * n_max * sizeof(double));
+    s->samp_buf = malloc(7 * n_max * sizeof(double));
     if (s->samp_buf) {
-      double **cols[] = {&s->samp.kF, &s->samp.kW1, &s->samp.Fmu0, &s->samp.dFmu, &s->samp.A0, &s->samp.l};
-      for (int c = 0; c < 6; c++) *cols[c] = s->samp_buf + (size_t)c * n_max;
+      double **cols[] = {&s->samp.kF, &s->samp.kW1, &s->samp.Fmu0, &s->samp.dFmu, &s->samp.A0, &s->samp.l,
+                         &s->samp.iV};
+      for (int c = 0; c < 7; c++) *cols[c] = s->samp_buf + (size_t)c * n_max;
     }
     s->tseg = malloc(n_max * sizeof(pf_tseg));
     s->tseg_ok = malloc(n_max);
@@ -662,9 +663,9 @@ static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
       return pf_seterr(err, st, "t = %.6g s: alpha1 = %.6g deg is a toggle position (singular statics)",
                        s->t[i], PF_RAD2DEG(s->a1[i]));
     pf_geo *g = &s->geo[i];
-    s->geo_kF_max = i ? fmax(s->geo_kF_max, fabs(k.kF)) : fabs(k.kF);
-    s->geo_l5_lo = i ? fmin(s->geo_l5_lo, k.l5) : k.l5;
-    s->geo_l5_hi = i ? fmax(s->geo_l5_hi, k.l5) : k.l5;
+    s->geo_kF_max = i ? max2(s->geo_kF_max, fabs(k.kF)) : fabs(k.kF);
+    s->geo_l5_lo = i ? min2(s->geo_l5_lo, k.l5) : k.l5;
+    s->geo_l5_hi = i ? max2(s->geo_l5_hi, k.l5) : k.l5;
     g->kF = k.kF; g->kW1 = k.kW1; g->l5 = k.l5;
     g->th1 = ps.theta1; g->th2 = ps.theta2; g->beta = ps.beta;
     g->dstate = dst == PF_OK ? 1 : -1;
@@ -700,9 +701,9 @@ pf_status pf_sim_set_input_near(pf_sim *s, const pf_sim *ref, const double *a1, 
     *g = *r; /* the derivatives stay those at ref's angle: an O(d) change of a slope */
     g->kF = r->kF + r->dkF * d; g->kW1 = r->kW1 + r->dkW1 * d; g->l5 = r->l5 + r->dl5 * d;
     g->th1 = r->th1 + r->dth1 * d; g->th2 = r->th2 + r->dth2 * d; g->beta = r->beta + r->dbeta * d;
-    s->geo_kF_max = i ? fmax(s->geo_kF_max, fabs(g->kF)) : fabs(g->kF);
-    s->geo_l5_lo = i ? fmin(s->geo_l5_lo, g->l5) : g->l5;
-    s->geo_l5_hi = i ? fmax(s->geo_l5_hi, g->l5) : g->l5;
+    s->geo_kF_max = i ? max2(s->geo_kF_max, fabs(g->kF)) : fabs(g->kF);
+    s->geo_l5_lo = i ? min2(s->geo_l5_lo, g->l5) : g->l5;
+    s->geo_l5_hi = i ? max2(s->geo_l5_hi, g->l5) : g->l5;
   }
   s->geo_key = ref->geo_key;
   geo_segments(s);
@@ -823,22 +824,24 @@ static void fill_tkin(pf_sim *s, int interp) {
 }
 
 /* The muscle level's node at sample i (pf_tnode): A0, dF_mu/dp and 1/V there, the a1 path's
- * own numbers (chain_at of the cached l5), and their analytic a1-derivatives (when the
- * geometry cache has them). */
-static void tmus_node(const pf_model *m, const pf_geo *g, pf_tnode *N) {
-  chain_pt q;
-  N->ok = chain_at(m, g->l5, &q);
-  N->l = q.l;
+ * own numbers (chain_at of the cached l5, which the output cache o holds for the same
+ * muscle and spring parameters: fill_samp runs first), and their analytic a1-derivatives
+ * (when the geometry cache has them). */
+static void tmus_node(const pf_model *m, const pf_geo *g, const pf_samp *o, size_t i, pf_tnode *N) {
+  const double l = o->l[i];
+  N->ok = pf__muscle_in_domain(&m->p, l); /* chain_at's test */
+  N->l = l;
   for (int j = 0; j < 3; j++) N->v[j] = N->d[j] = 0.0;
   if (!N->ok) return;
-  N->v[0] = q.A0; N->v[1] = q.dFmu; N->v[2] = q.iV;
+  const double iV = o->iV[i];
+  N->v[0] = o->A0[i]; N->v[1] = o->dFmu[i]; N->v[2] = iV;
   if (g->dstate != 1) return;
   /* dl/dl5 = 1 (l = l0 - l5max - C_att1 + l5), dFs/dl5 = -k_m, d(1/V)/dl = -V'/V^2 */
   double dd;
-  const double dF0 = pf__muscle_terms_dl(&m->mk, q.l, &dd);
+  const double dF0 = pf__muscle_terms_dl(&m->mk, l, &dd);
   N->d[0] = (dF0 + m->p.spring.k_m) * g->dl5;
   N->d[1] = dd * g->dl5;
-  N->d[2] = -pf__muscle_dV_dl(&m->mk, q.l) * q.iV * q.iV * g->dl5;
+  N->d[2] = -pf__muscle_dV_dl(&m->mk, l) * iV * iV * g->dl5;
 }
 
 /* The muscle level of segment i: whether it keeps its cubic (its flag in tseg_ok), and if
@@ -871,15 +874,18 @@ static int tmus_seg(const pf_model *m, const pf_tkin *K, const pf_tnode *N0, con
   return 1;
 }
 
-/* The muscle level for the whole input over a valid kinematic level. The tolerances are
+/* The muscle level for the whole input over a valid kinematic level and an output cache
+ * valid for the same muscle and spring parameters (its nodes' values). The tolerances are
  * PF_TSEG_REL of each quantity's largest magnitude over the samples whose muscle length
  * is inside (0, h). */
+static void fill_samp(const pf_model *m, pf_sim *s);
 static void fill_tmus(const pf_model *m, pf_sim *s) {
+  fill_samp(m, s); /* valid already after sim_prepare's own call */
   double mx[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
   int all = 1;
   for (size_t i = 0; i < s->n; i++) {
     pf_tnode *N = &s->tnode[i];
-    tmus_node(m, &s->geo[i], N);
+    tmus_node(m, &s->geo[i], &s->samp, i, N);
     all &= N->ok;
     for (int q = 0; q < 3 && N->ok; q++) mx[3 + q] = fabs(N->v[q]) > mx[3 + q] ? fabs(N->v[q]) : mx[3 + q];
   }
@@ -938,9 +944,9 @@ static void fill_samp(const pf_model *m, pf_sim *s) {
     chain_pt q;
     o->kF[i] = g->kF; o->kW1[i] = g->kW1;
     if (chain_at(m, g->l5, &q)) {
-      o->Fmu0[i] = q.Fmu0; o->dFmu[i] = q.dFmu; o->A0[i] = q.A0;
+      o->Fmu0[i] = q.Fmu0; o->dFmu[i] = q.dFmu; o->A0[i] = q.A0; o->iV[i] = q.iV;
     } else
-      o->Fmu0[i] = o->dFmu[i] = o->A0[i] = NAN;
+      o->Fmu0[i] = o->dFmu[i] = o->A0[i] = o->iV[i] = NAN;
     o->l[i] = q.l;
     if (s->samp_bad == s->n && !pf__muscle_in_domain(p, q.l)) s->samp_bad = i;
     s->tr.stroke_m[i] = q.C_att;
