@@ -341,12 +341,6 @@ static double errfac(const rk_tab *tb, double en, double expo) {
   return tb->order_low == 2 ? inv_cbrt(en) : pow(en, -expo);
 }
 
-/* The step factor after a rejected step with error norm en > 1. */
-static inline double reject_factor(const rk_tab *tb, double en, double expo, int hot) {
-  const double fac = 0.9 * (hot ? inv_cbrt(en) : errfac(tb, en, expo));
-  return fac < 0.2 ? 0.2 : fac;
-}
-
 /* ---------------------------------------------------------------- sensitivities */
 
 #define LK(f) offsetof(pf_params, linkage.f)
@@ -1459,30 +1453,21 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       continue;
     }
     const double en = hot || R->tb == &BS32 ? rk_error_bs32(R, atol, off, cap, rtol) : rk_error(R, atol, off, cap, rtol);
-    /* A kink inside the step: end the step just past it instead, so that only the step's
-     * last stage (no weight in the solution) lies beyond it and the next step starts on
-     * the new branch. The secant estimate is refined by the retries. A rejected step that
-     * straddles a kink is retried the same way, however short a step its error asks for:
-     * that error comes from the kink, and a step that ends there is smooth (if it is
-     * rejected too, the kink sits at its end and the error's factor applies). */
-    const double th = kink_fraction(R->g0, R->g1);
-    if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
-      const double eps = max2(PF_KINK_EPS * R->h, hmin_at(R->t));
-      const double hk = th * R->h + eps;
-      if (hk < R->h - eps) {
-        /* the step to resume after it: this one, or the error's retry of a rejected one */
-        if (kink_tries++ == 0) h_plan = en <= 1.0 ? R->h : R->h * reject_factor(R->tb, en, expo, hot);
-        R->h = hk;
-        if (en <= 1.0)
-          s->st.kinks++;
-        else {
-          s->st.rejected++;
-          rejected_last = 1;
-        }
-        continue;
-      }
-    }
     if (en <= 1.0) {
+      /* A kink inside the step: end the step just past it instead, so that only the
+       * step's last stage (no weight in the solution) lies beyond it and the next step
+       * starts on the new branch. The secant estimate is refined by the retries. */
+      const double th = kink_fraction(R->g0, R->g1);
+      if (th < 1.0 && kink_tries < PF_KINK_TRIES) {
+        const double eps = max2(PF_KINK_EPS * R->h, hmin_at(R->t));
+        const double hk = th * R->h + eps;
+        if (hk < R->h - eps) {
+          if (kink_tries++ == 0) h_plan = R->h;
+          R->h = hk;
+          s->st.kinks++;
+          continue;
+        }
+      }
       const int near = ai && !c->slide ? near_valve_limit(R->g0, R->g1) : 0;
       const size_t k0 = next;
       if ((st = rk_accept(c, R, &next, hot, err)) != PF_OK) return st;
@@ -1502,7 +1487,9 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       kink_tries = 0;
       rejected_last = 0;
     } else {
-      R->h *= reject_factor(R->tb, en, expo, hot);
+      double fac = 0.9 * (hot ? inv_cbrt(en) : errfac(R->tb, en, expo));
+      if (fac < 0.2) fac = 0.2;
+      R->h *= fac;
       s->st.rejected++;
       rejected_last = 1;
     }
