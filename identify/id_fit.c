@@ -130,6 +130,9 @@ void id_lane_free(id_lane *L) {
     for (int i = 0; i < L->P->nruns; i++) pf_sim_destroy(L->ssims[i]);
   free(L->ssims);
   L->ssims = NULL;
+  free(L->kbuf[0]);
+  free(L->kbuf[1]);
+  L->kbuf[0] = L->kbuf[1] = NULL;
   free(L->sims);
   free(L->rbuf);
   L->sims = NULL;
@@ -143,7 +146,10 @@ pf_status id_lane_init(id_lane *L, const id_prob *P, int nthreads, pf_error *err
   L->sims = calloc((size_t)(L->nthreads * P->nruns), sizeof *L->sims);
   L->ssims = P->sens ? calloc((size_t)P->nruns, sizeof *L->ssims) : NULL;
   L->rbuf = P->sens ? NULL : malloc((size_t)(2 * P->n) * (size_t)P->m * sizeof *L->rbuf);
-  if (!L->sims || (!P->sens && !L->rbuf) || (P->sens && !L->ssims)) {
+  const int keep = P->o->starts == 1; /* several: the best start's lane depends on the schedule */
+  for (int q = 0; q < 2 && keep; q++) L->kbuf[q] = malloc((size_t)(P->n + 1) * (size_t)P->m * sizeof(double));
+  L->kacc = -1;
+  if (!L->sims || (!P->sens && !L->rbuf) || (P->sens && !L->ssims) || (keep && (!L->kbuf[0] || !L->kbuf[1]))) {
     id_lane_free(L);
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the fit workspace");
   }
@@ -263,9 +269,7 @@ static int jac_task_perturbed(size_t item, int thread, void *user) {
   return jac_task(item + 1, thread, user);
 }
 
-/* on = 1: every worker's workspace of run k repeats the guard decision of run k's central
- * run (worker 0's, just made); on = 0: the guard decides again (the default). */
-static void pin_guard(id_lane *L, int on) {
+void id_pin_guard(id_lane *L, int on) {
   const int nr = L->P->nruns;
   for (int k = 0; k < nr; k++) {
     const pf_guard_pin pin = on ? pf_guard_decision(pf_sim_get_stats(L->sims[k])) : PF_GUARD_PIN_NONE;
@@ -316,10 +320,12 @@ static int jac_fd(id_lane *L, const double *x, double *r, double *J) {
   const size_t items = (size_t)(2 * n + 1);
   jac_task(0, 0, L);
   int st = PF_OK;
+  for (int k = 0; k < P->nruns; k++)
+    L->jac_pin[k] = L->item_st[0] ? PF_GUARD_PIN_NONE : pf_guard_decision(pf_sim_get_stats(L->sims[k]));
   if (!L->item_st[0]) {
-    pin_guard(L, 1);
+    id_pin_guard(L, 1);
     st = pf_parallel_for(items - 1, L->nthreads, jac_task_perturbed, L, NULL, NULL);
-    pin_guard(L, 0);
+    id_pin_guard(L, 0);
   } else {
     for (size_t i = 1; i < items; i++) L->item_t[i] = 0, L->item_ns[i] = 0, L->item_st[i] = 0;
   }
@@ -346,6 +352,7 @@ static int jac_sens(id_lane *L, const double *x, double *r, double *J) {
     const int st = id_sim_run(P, L->ssims[k], k, x, L->rtol, &t, &ns, NULL);
     L->sim_s += t;
     L->n_sims += ns;
+    L->jac_pin[k] = st ? PF_GUARD_PIN_NONE : pf_guard_decision(pf_sim_get_stats(L->ssims[k]));
     if (st == PF_ERR_NOMEM) L->nomem = 1; /* a failure of the run, not of this point */
     if (st) return 1;
     id_residuals_of(P, k, pf_sim_trace(L->ssims[k]), r);
@@ -370,16 +377,57 @@ static int jac_sens(id_lane *L, const double *x, double *r, double *J) {
   return 0;
 }
 
+/* Keeps the evaluation (x, r, J, jac_pin) just made in the slot that does not hold the
+ * accepted point's. */
+static void jac_keep(id_lane *L, const double *x, const double *r, const double *J) {
+  const id_prob *P = L->P;
+  const int q = L->kacc == 0 ? 1 : 0;
+  if (!L->kbuf[q]) return;
+  const size_t mn = (size_t)P->m * (size_t)P->n;
+  memcpy(L->kbuf[q], J, mn * sizeof *J);
+  memcpy(L->kbuf[q] + mn, r, (size_t)P->m * sizeof *r);
+  memcpy(L->kx[q], x, (size_t)P->n * sizeof *x);
+  memcpy(L->kpin[q], L->jac_pin, sizeof L->kpin[q]);
+  L->krtol[q] = L->rtol;
+  L->kok[q] = 1;
+  L->klast = q;
+}
+
+/* The solver accepted x (an iteration callback): the last evaluation is kept if it was there. */
+static void jac_accepted(id_lane *L, const double *x) {
+  const int q = L->klast;
+  if (L->kbuf[q] && L->kok[q] && memcmp(L->kx[q], x, (size_t)L->P->n * sizeof *x) == 0) L->kacc = q;
+}
+
 int id_jac_cb(const double *x, double *r, double *J, void *user) {
   id_lane *L = user;
   if (!J) return id_res_cb(x, r, user);
-  return L->P->sens ? jac_sens(L, x, r, J) : jac_fd(L, x, r, J);
+  const int st = L->P->sens ? jac_sens(L, x, r, J) : jac_fd(L, x, r, J);
+  if (st == 0) jac_keep(L, x, r, J);
+  return st;
+}
+
+int id_jac_at(id_lane *L, const double *x, double *r, double *J) {
+  const id_prob *P = L->P;
+  const size_t mn = (size_t)P->m * (size_t)P->n;
+  for (int i = 0; i < 2; i++) {
+    const int q = i == 0 ? L->kacc : L->klast;
+    if (q < 0 || !L->kbuf[q] || !L->kok[q] || L->krtol[q] != L->rtol ||
+        memcmp(L->kx[q], x, (size_t)P->n * sizeof *x) != 0)
+      continue;
+    memcpy(J, L->kbuf[q], mn * sizeof *J);
+    memcpy(r, L->kbuf[q] + mn, (size_t)P->m * sizeof *r);
+    memcpy(L->jac_pin, L->kpin[q], sizeof L->jac_pin);
+    return 0;
+  }
+  return id_jac_cb(x, r, J, L);
 }
 
 /* ---------------------------------------------------------------- starts */
 
 static int iter_cb(const pf_lsq_iter *it, void *user) {
   id_lane *L = user;
+  if (it->iteration == 0 || it->step_is_successful) jac_accepted(L, it->x);
   if (!L->call_iter || !L->P->o->iter_cb) return 0;
   pf_lsq_iter i2 = *it; /* one count over both phases */
   i2.iteration += L->it_offset;
@@ -537,6 +585,8 @@ static int start_task(size_t k, int thread, void *user) {
     }
   c->lanes[thread].start = (int)k;
   c->lanes[thread].nomem = 0;
+  c->lanes[thread].kok[0] = c->lanes[thread].kok[1] = 0;
+  c->lanes[thread].kacc = -1;
   pf_error e2;
   s->status = solve_phases(c, thread, x, &c->sum[k], &e2);
   if (c->lanes[thread].nomem && s->status != PF_ERR_CANCELLED) {
@@ -757,7 +807,7 @@ static int finish(const id_prob *P, id_lane *L, const double *x, double *r, pf_i
   if (!J) return pf_seterr(err, PF_ERR_NOMEM, "out of memory for the Jacobian");
   int st = PF_OK;
   L->nomem = 0;
-  const int jf = id_jac_cb(x, r, J, L);
+  const int jf = id_jac_at(L, x, r, J);
   if (L->nomem) { /* out of memory is a failure, not "no covariance" or one-sided columns */
     free(J);
     return pf_seterr(err, PF_ERR_NOMEM, "out of memory evaluating the Jacobian at the estimate");

@@ -50,6 +50,16 @@ typedef struct id_lane {
   int it_offset;                 /* iterations of earlier phases, for the callback */
   int nomem; /* an evaluation of this start ran out of memory: the start fails with
                 PF_ERR_NOMEM (the solver would otherwise just reject the step) */
+  /* Two Jacobian evaluations of the current start kept (one start only: finish() takes
+   * the one at the estimate instead of simulating again): the last one made, and the one
+   * at the solver's last accepted point (the iteration callback says which) */
+  double *kbuf[2];               /* each m x n (J), then m (r); NULL with several starts */
+  double kx[2][PF_ID_MAXP], krtol[2];
+  int kok[2], klast, kacc;       /* kacc: the accepted point's slot, -1 none */
+  pf_guard_pin kpin[2][PF_ID_MAXRUNS];
+  pf_guard_pin jac_pin[PF_ID_MAXRUNS]; /* the accuracy guard's decision of each run's
+                simulation behind the residuals of the last Jacobian (its sensitivity run,
+                or the central run of its differences), PF_GUARD_PIN_NONE if it failed */
 } id_lane;
 
 /* Simulates run k at scaled x into s (rtol > 0 overrides the solver tolerance); adds
@@ -80,7 +90,17 @@ pf_status id_eval(id_lane *L, int thread, const double *x, double *r, pf_error *
 /* Residuals and Jacobian (m x n row-major, d r / d x) at x: the pf_lsq callbacks, so they
  * return 0 or non-zero (failed evaluation) as pf_lsq_jacobian_fn / pf_lsq_residual_fn. */
 int id_jac_cb(const double *x, double *r, double *J, void *user);
+/* id_jac_cb at x, or the same numbers (r, J, jac_pin) from the lane's kept evaluation
+ * when that was at x and the lane's tolerance: the Jacobian at the estimate, which the
+ * fit's last accepted step evaluated already. */
+int id_jac_at(id_lane *L, const double *x, double *r, double *J);
 int id_res_cb(const double *x, double *r, void *user);
+
+/* on = 1: every worker's workspace of each run repeats the accuracy guard's decision of
+ * that run's simulation on worker 0, just made (pf_sim_pin_guard: the runs of a
+ * difference, central and perturbed, at the same tolerances); on = 0: the guard decides
+ * again (the default). */
+void id_pin_guard(id_lane *L, int on);
 
 /* The trace of run k simulated last on worker `thread` of L. */
 const pf_trace *id_lane_trace(const id_lane *L, int thread, int k);
@@ -108,6 +128,16 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
  * of the angle error's lag-1 over the draws). */
 double id_lag1(const double *x, long T);
 double id_lag1_limit(const pf_id_options *o, double sd, long T);
+
+/* The angle-error draws of the robust covariance (id_covariance's) at the estimate x with
+ * J and r there, each draw's J^T u into g (options.input_draws x n; u = the draw's
+ * residuals minus those of its reference run at the same tolerance, whose guard decision
+ * it repeats). For tests. PF_OK, PF_ERR_NOMEM, or PF_ERR_INVALID (J^T J singular). */
+pf_status id_angle_draws(const id_prob *P, const id_lane *L, const double *x, const double *J,
+                         const double *r, const pf_id_result *res, double *g);
+/* Draw dr's perturbed angles of run k (rad, that run's n) as the draws make them. PF_OK or
+ * PF_ERR_NOMEM. */
+pf_status id_angle_draw(const id_prob *P, const pf_id_result *res, size_t dr, int k, double *a);
 
 /* Interval probes (id_nonlin.c): res->nonlin[j], the profiled cost rise at the lower end
  * of parameter j's interval over the quadratic model's (needs res->cov_ok; NaN otherwise

@@ -156,9 +156,14 @@ pf_status id_nonlinearity(const id_prob *P, id_lane *L, const double *x, const d
   int st = cost_at(&pr, x, &pr.c0);
   if (st == PF_ERR_NOMEM) st = pf_seterr(err, st, "out of memory for the interval probes");
   else if (st) st = -1; /* the estimate did not simulate at this tolerance: no probes */
+  /* a rise is a difference of costs: every probe repeats the estimate's accuracy guard
+   * decision (a probe refined where the estimate was not would add the refinement's
+   * change of F to the rise) */
+  if (!st) id_pin_guard(L, 1);
   for (int j = 0; !st && j < n; j++)
     if (probe_param(&pr, j, Ai, res, &res->nonlin[j]) != PF_OK)
       st = pf_seterr(err, PF_ERR_NOMEM, "out of memory for the interval probes");
+  id_pin_guard(L, 0);
   L->rtol = rtol_fit;
   free(pr.r);
   return st < 0 ? PF_OK : st;

@@ -334,12 +334,17 @@ typedef struct draw_ctx {
   int lmax;
   int *st;            /* ndraws */
   pf_sim *const *ref; /* nruns: simulated with the recorded angles (their geometry cache) */
+  const pf_guard_pin *pin; /* nruns: the accuracy guard's decision of the run behind r0,
+                              which every draw of that run repeats (pf_sim_pin_guard): u is
+                              a difference, and a draw refined where r0 was not (or the
+                              reverse) would carry the refinement's change of F, not the
+                              angle error's */
 } draw_ctx;
 
 /* One realisation of the angle error of run k: one uniform error per stretch of constant
  * recorded angle (the encoder's cell is unknown inside the stretch) plus white noise. */
-static void angle_draw(const pf_run_data *d, const pf_id_angle_error *ae, gsl_rng *rng,
-                       double *a) {
+static void angle_draw_rng(const pf_run_data *d, const pf_id_angle_error *ae, gsl_rng *rng,
+                           double *a) {
   double u = 0;
   for (size_t i = 0; i < d->n; i++) {
     if (i == 0 || d->alpha1_rad[i] != d->alpha1_rad[i - 1])
@@ -348,21 +353,38 @@ static void angle_draw(const pf_run_data *d, const pf_id_angle_error *ae, gsl_rn
   }
 }
 
+/* Draw dr's generator: its own GSL stream of options.seed, so that a draw is the same for
+ * any thread count. NULL when out of memory. */
+static gsl_rng *draw_rng(const id_prob *P, size_t dr) {
+  gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+  if (rng) gsl_rng_set(rng, P->o->seed + 7919UL * (dr + 1));
+  return rng;
+}
+
+pf_status id_angle_draw(const id_prob *P, const pf_id_result *res, size_t dr, int k, double *a) {
+  gsl_rng *rng = draw_rng(P, dr);
+  if (!rng) return PF_ERR_NOMEM;
+  for (int q = 0; q <= k; q++) /* the runs before k take their part of the stream first */
+    if (res->angle[q].sigma_rad > 0) angle_draw_rng(P->runs[q].data, &res->angle[q], rng, a);
+  gsl_rng_free(rng);
+  return PF_OK;
+}
+
 static int draw_task(size_t dr, int thread, void *user) {
   draw_ctx *c = user;
   const id_prob *P = c->P;
   const int n = P->n;
-  gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+  gsl_rng *rng = draw_rng(P, dr);
   if (!rng) return c->st[dr] = PF_ERR_NOMEM, 0;
-  gsl_rng_set(rng, P->o->seed + 7919UL * (dr + 1));
   double *r = c->rbuf[thread];
   memcpy(r, c->r0, (size_t)P->m * sizeof *r);
   int st = PF_OK;
   for (int k = 0; k < P->nruns && !st; k++) {
     const pf_run_data *d = P->runs[k].data;
     if (!(c->res->angle[k].sigma_rad > 0)) continue;
-    angle_draw(d, &c->res->angle[k], rng, c->abuf[thread]);
+    angle_draw_rng(d, &c->res->angle[k], rng, c->abuf[thread]);
     pf_sim *s = c->sims[thread * P->nruns + k];
+    pf_sim_pin_guard(s, c->pin[k], NULL);
     pf_params p = P->base[k];
     if (P->coarse_rtol > 0) p.solver.rtol = p.solver.atol = P->coarse_rtol;
     for (int j = 0; j < n && !st; j++) st = pf_param_set(&p, P->idx[j], id_to_phys(P, j, c->x[j]), NULL);
@@ -410,25 +432,25 @@ static int draw_task(size_t dr, int thread, void *user) {
 }
 
 /* *out (allocated, m): the residuals at x with the simulations at coarse_rtol in the rows
- * of the runs with an angle error, r elsewhere. A run that fails there keeps its rows of
- * r (its draws fail alike and are left out). PF_OK or PF_ERR_NOMEM. */
-static int coarse_residuals(const id_prob *P, const double *x, const double *r, pf_sim **sims,
-                            double **out) {
+ * of the runs with an angle error, r elsewhere, simulated on sims (nruns: the lane's
+ * worker 0, which holds the recorded inputs and their geometry), and each run's guard
+ * decision there into pin. A run that fails there keeps its rows of r (its draws fail
+ * alike and are left out; its pin is PF_GUARD_PIN_NONE). PF_OK or PF_ERR_NOMEM. */
+static int coarse_residuals(const id_prob *P, const double *x, const double *r, pf_sim *const *sims,
+                            pf_guard_pin *pin, double **out) {
   double *rc = malloc((size_t)P->m * sizeof *rc);
   if (!rc) return PF_ERR_NOMEM;
   memcpy(rc, r, (size_t)P->m * sizeof *rc);
   for (int k = 0; k < P->nruns; k++) {
-    const pf_run_data *d = P->runs[k].data;
     double t = 0;
     int ns = 0;
     pf_error e2;
-    int st = pf_sim_set_input(sims[k], d->n, d->time_s, d->alpha1_rad,
-                              P->runs[k].replay ? d->vref_V : NULL, &e2);
-    if (!st) st = id_sim_run(P, sims[k], k, x, P->coarse_rtol, &t, &ns, &e2);
+    const int st = id_sim_run(P, sims[k], k, x, P->coarse_rtol, &t, &ns, &e2);
     if (st == PF_ERR_NOMEM) {
       free(rc);
       return st;
     }
+    pin[k] = st ? PF_GUARD_PIN_NONE : pf_guard_decision(pf_sim_get_stats(sims[k]));
     if (!st) id_residuals_of(P, k, pf_sim_trace(sims[k]), rc);
   }
   *out = rc;
@@ -438,7 +460,7 @@ static int coarse_residuals(const id_prob *P, const double *x, const double *r, 
 /* B_in = mean over draws of g g^T; *usq_mean = mean sum u^2. Returns PF_OK or NOMEM. */
 static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const double *J,
                       const double *r, const double *Ai, const pf_id_result *res, double *B,
-                      angle_stats *as) {
+                      angle_stats *as, double *g_out) {
   const int K = P->o->input_draws, n = P->n;
   int nthr = P->o->nthreads <= 0 ? pf_ncores() : P->o->nthreads;
   if (nthr > K) nthr = K;
@@ -448,7 +470,10 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   draw_ctx c = {P, x, J, r, res, calloc((size_t)(nthr * P->nruns), sizeof(pf_sim *)),
                 calloc((size_t)nthr, sizeof(double *)), calloc((size_t)nthr, sizeof(double *)), Ai,
                 malloc((size_t)K * (size_t)n * sizeof(double)), malloc((size_t)K * sizeof(double)),
-                NULL, as->lmax, calloc((size_t)K, sizeof(int)), L->sims};
+                NULL, as->lmax, calloc((size_t)K, sizeof(int)), L->sims, NULL};
+  pf_guard_pin pin[PF_ID_MAXRUNS]; /* without a coarse tolerance r0 = r, from the Jacobian's runs */
+  for (int k = 0; k < P->nruns; k++) pin[k] = L->jac_pin[k];
+  c.pin = pin;
   c.acov = calloc((size_t)K * (size_t)P->nruns * ID_NCH * (size_t)(as->lmax + 1), sizeof(double));
   int st = (c.sims && c.abuf && c.rbuf && c.g && c.usq && c.acov && c.st) ? PF_OK : PF_ERR_NOMEM;
   for (int t = 0; !st && t < nthr; t++) {
@@ -461,9 +486,10 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   /* Draws at the coarse tolerance: u must compare like with like, so r0 is simulated at
    * that tolerance too (else the integration difference would enter every draw). */
   double *r0c = NULL;
-  if (!st && P->coarse_rtol > 0) st = coarse_residuals(P, x, r, c.sims, &r0c);
+  if (!st && P->coarse_rtol > 0) st = coarse_residuals(P, x, r, L->sims, pin, &r0c);
   if (r0c) c.r0 = r0c;
   if (!st) st = pf_parallel_for((size_t)K, nthr, draw_task, &c, NULL, NULL);
+  if (!st && g_out) memcpy(g_out, c.g, (size_t)K * (size_t)n * sizeof *g_out);
   free(r0c);
   int used = 0;
   double us = 0, us2 = 0;
@@ -491,6 +517,19 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
     if (c.rbuf) free(c.rbuf[t]);
   }
   free(c.sims), free(c.abuf), free(c.rbuf), free(c.g), free(c.usq), free(c.st);
+  return st;
+}
+
+pf_status id_angle_draws(const id_prob *P, const id_lane *L, const double *x, const double *J,
+                         const double *r, const pf_id_result *res, double *g) {
+  const int n = P->n;
+  double A[PF_ID_MAXP * PF_ID_MAXP], Ai[PF_ID_MAXP * PF_ID_MAXP], B[PF_ID_MAXP * PF_ID_MAXP];
+  gram(J, P->m, n, A);
+  if (!(sym_inverse(A, n, Ai) >= 1e-14)) return PF_ERR_INVALID;
+  angle_stats as = {0};
+  as.lmax = hac_lag_bound(P, r);
+  const int st = angle_meat(P, L, x, J, r, Ai, res, B, &as, g);
+  free(as.acov);
   return st;
 }
 
@@ -583,7 +622,7 @@ pf_status id_covariance(const id_prob *P, id_lane *L, const double *x, const dou
     as.lmax = hac_lag_bound(P, r);
     if (any && P->o->input_draws > 0) {
       double Bin[PF_ID_MAXP * PF_ID_MAXP];
-      const int sa = angle_meat(P, L, x, J, r, Ai, res, Bin, &as);
+      const int sa = angle_meat(P, L, x, J, r, Ai, res, Bin, &as, NULL);
       res->input_draws = as.ndraws;
       if (sa == PF_OK) {
         have_as = as.ndraws > 0;

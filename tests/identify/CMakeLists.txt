@@ -47,3 +47,10 @@ if(TARGET test_identify_guardwarn)
   target_compile_definitions(test_identify_guardwarn PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   set_tests_properties(test_identify_guardwarn PROPERTIES TIMEOUT 120)
 endif()
+
+# test_identify_drawguard: the covariance's angle-error draws across the accuracy guard's
+# refine decision; reads datasets/synthetic/steps_noisy.csv from the source tree.
+if(TARGET test_identify_drawguard)
+  target_compile_definitions(test_identify_drawguard PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  set_tests_properties(test_identify_drawguard PROPERTIES TIMEOUT 120)
+endif()
