@@ -16,8 +16,8 @@
  * Output: one row per case (case, category, a summary of the draw, err_N = max |F -
  * F_ref|, the accuracy guard's decay rate and predicted errors (settled, and trans_N at
  * the trace's own state), the check run's estimate chk_N, the evaluations of all runs,
- * flags: S sliding intervals, C the guard made a check run, R it refined the run, W it
- * warned, E a run failed) and a summary with the count
+ * flags: S sliding intervals, C the guard made a check run, R it refined the run, 2 it
+ * refined it twice, W it warned, E a run failed) and a summary with the count
  * outside the promise (1e-4 N) per category. Usage:
  *   sweep_accuracy [--seed S] [--cases N] [--first K] [--category NAME] [--tight]
  *                  [--misses] [--no-guard] [--tol X] [--trace FILE] [--params]
@@ -289,11 +289,12 @@ static size_t run_case(unsigned long seed, int k, int tight, pf_sim *s, pf_sim *
 static void print_row(int k, const draw *d, const result *res) {
   const pf_params *p = &d->p;
   static const char *ctl[3] = {"P", "PI", "PID"};
-  char fl[8]; /* S C R W E and the terminator */
+  char fl[8]; /* S C R 2 W E and the terminator */
   int nf = 0;
   if (res->slides) fl[nf++] = 'S';
   if (res->flags & PF_GUARD_CHECKED) fl[nf++] = 'C';
   if (res->flags & PF_GUARD_REFINED) fl[nf++] = 'R';
+  if (res->flags & PF_GUARD_REFINED2) fl[nf++] = '2';
   if (res->flags & PF_GUARD_WARN) fl[nf++] = 'W';
   if (!res->ok || !res->ref_ok) fl[nf++] = 'E';
   if (!nf) fl[nf++] = '-';
@@ -351,7 +352,7 @@ int main(int argc, char **argv) {
   pf_error err;
   pf_sim *s = pf_sim_create(NMAX, &err), *sr = pf_sim_create(NMAX, &err);
   if (!s || !sr) { fprintf(stderr, "%s\n", err.msg); return 1; }
-  int run = 0, failed = 0, out = 0, slid = 0, refined = 0, checked = 0, warned = 0, out_warned = 0;
+  int run = 0, failed = 0, out = 0, slid = 0, refined = 0, refined2 = 0, checked = 0, warned = 0, out_warned = 0;
   int cat_out[NCAT] = {0}, cat_run[NCAT] = {0};
   double worst = 0;
   long evals = 0;
@@ -373,15 +374,16 @@ int main(int argc, char **argv) {
     evals += res.evals;
     slid += res.slides > 0;
     refined += (res.flags & PF_GUARD_REFINED) != 0;
+    refined2 += (res.flags & PF_GUARD_REFINED2) != 0;
     checked += (res.flags & PF_GUARD_CHECKED) != 0;
     warned += (res.flags & PF_GUARD_WARN) != 0;
     if (bad) { out++; cat_out[d.cat]++; out_warned += (res.flags & PF_GUARD_WARN) != 0; }
     worst = fmax(worst, res.err);
   }
   printf("# %d runs (%d failed), %d sliding; %d outside %.0e N (%d of them with a warning), worst %.3e N; "
-         "guard%s: %d checked, %d refined, %d warned; %ld evaluations\n",
+         "guard%s: %d checked, %d refined (%d twice), %d warned; %ld evaluations\n",
          run, failed, slid, out, F_TOL, out_warned, worst, guard_on ? "" : " (off: prediction only)", checked,
-         refined, warned, evals);
+         refined, refined2, warned, evals);
   printf("# outside per category:");
   for (int c = 0; c < NCAT; c++)
     if (cat_out[c]) printf(" %s %d/%d", cat_name[c], cat_out[c], cat_run[c]);

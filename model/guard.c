@@ -22,10 +22,11 @@
  * 100 times tighter; the global error of the pair is proportional to the tolerance (the
  * sweep's runs at 1e-6 and 1e-8 differ by a factor of 100 +/- 30), so the change of F
  * between the two runs estimates the default's error, and 1/99 of it the refined run's.
- * If that is still above the target, or the refinement cannot finish (step budget), the
- * result carries PF_GUARD_WARN and the CLI prints the cause and the remedy: a second
- * refinement (10^4 at defaults) costs about 20 times the first run and made the Sobol
- * studies of the sensitivity front end 10 times slower, for the few runs that need it.
+ * Where the change does not prove the refined run within the target for errors that
+ * shrink less than the tolerance (refine: a side run between the two measures how fast
+ * they shrink), the run is refined a second time, 100 times tighter again. If the
+ * estimate is still above the target, or a refinement cannot finish (step budget), the
+ * result carries PF_GUARD_WARN and the CLI prints the cause and the remedy.
  * The refined trace (and its sensitivities) is returned; pf_sim_stats says what was done.
  *
  * That linearisation is of the loop settled at each sample's muscle pressure (the flow on
@@ -89,6 +90,21 @@
  * runs reach the contact modes' stability bound and stop scaling): then it refines. */
 #define PF_GUARD_CHECK 10.0
 #define PF_GUARD_CHECK_TOL_MAX 1e-4
+/* The check clears a run when its estimate is below this fraction of the target: the
+ * estimate is 0.49-1.27 times the real error for 90 % of the sweep's checked runs, but
+ * 3-37 times below it for a few per cent (loose runs whose error does not scale: at
+ * 1e-5, 3e-6 and 1e-6 one run's errors were 1.9e-4, 1.1e-4 and 1.2e-4 N), and one run
+ * cleared at 0.87 of the margin (2.2e-5 N) was off by 1.2e-4 N. */
+#define PF_GUARD_CHECK_CLEAR 0.125
+/* The smallest factor by which a refinement's PF_GUARD_FACTOR times tighter tolerances
+ * were seen to shrink a run's error (6.0 and 6.8 on sweep seed 1: see refine). */
+#define PF_GUARD_RHO_MIN 5.0
+/* split_estimate: the largest ratio of the two halves' changes that still measures how
+ * the error shrinks (10 where it is proportional to the tolerance; 7.9-10.6 for half the
+ * sweep's runs between 1e-5 and 1e-6). One sweep run (a quantised 10 kHz input sliding
+ * along a valve limit) had 100: its error fell 7 times from 1e-6 to 1e-7 and then stayed
+ * at 2e-4 N. */
+#define PF_GUARD_RHO_HALF_MAX 30.0
 /* The trace columns a run writes (F_N .. Fx_N of pf__trace_w, in that order); the others
  * depend on the input and the linkage only. */
 #define PF_GUARD_RUNCOLS 8
@@ -398,96 +414,200 @@ static void tightened(const pf_model *m, double f, pf_model *mt) {
   mt->p.solver.atol /= f;
 }
 
-/* The guard's spare columns (PF_GUARD_RUNCOLS of n samples) in s->guard_F. */
+/* The guard's spare columns in s->guard_F, PF_GUARD_SPARE_COLS of n samples: a side run's
+ * trace columns (PF_GUARD_RUNCOLS, F first) and its state columns (the workspace's ys:
+ * P_mu, z_I, z_D), then the previous run's F (prev_F); and n_max held marks (s->guard_held). */
+#define PF_GUARD_SPARE_COLS (PF_GUARD_RUNCOLS + 4)
 static pf_status spare(pf_sim *s, size_t n, pf_error *err) {
-  const size_t need = PF_GUARD_RUNCOLS * n;
-  if (s->guard_cap >= need) return PF_OK;
-  double *b = realloc(s->guard_F, need * sizeof *b);
-  if (!b) return pf_seterr(err, PF_ERR_NOMEM, "accuracy guard: out of memory for %zu samples", n);
-  s->guard_F = b;
-  s->guard_cap = need;
+  const size_t need = PF_GUARD_SPARE_COLS * n;
+  if (s->guard_cap >= need && s->guard_held) return PF_OK;
+  double *b = s->guard_cap >= need ? s->guard_F : realloc(s->guard_F, need * sizeof *b);
+  if (b) {
+    s->guard_F = b;
+    s->guard_cap = need > s->guard_cap ? need : s->guard_cap;
+  }
+  if (b && !s->guard_held) { /* the workspace's n_max, as held (a run clears all of it) */
+    s->guard_held = calloc(s->nmax, 1);
+    s->guard_held_dirty = 0;
+  }
+  if (!b || !s->guard_held) return pf_seterr(err, PF_ERR_NOMEM, "accuracy guard: out of memory for %zu samples", n);
   return PF_OK;
 }
 
-/* The check run (the first run's trace is in s): m at tolerances PF_GUARD_CHECK times
- * looser, without sensitivities, writing into the spare columns, so that the first run's
- * trace, sensitivities and statistics stay as they are; its estimate of the first run's
- * error into g->guard_check_N (INFINITY if it did not finish). PF_OK, or
- * PF_ERR_CANCELLED / PF_ERR_NOMEM. */
-static pf_status check(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
+static double *prev_F(pf_sim *s) { return s->guard_F + (size_t)(PF_GUARD_SPARE_COLS - 1) * s->n; }
+
+/* A side run (the returned run's trace is in s): m at rtol and atol times f, without
+ * sensitivities, writing its trace columns, its state at the samples and its held marks
+ * into the spare ones, so that the returned run's trace, state, marks, sensitivities and
+ * statistics stay as they are (nothing that reads the workspace after pf_simulate sees
+ * the side run); its F is then the spare column 0. Its evaluations are added to
+ * g->guard_evals. Its status (PF_ERR_CANCELLED / PF_ERR_NOMEM in *err). */
+static pf_status side_run(const pf_model *m, pf_sim *s, double f, pf_sim_stats *g, pf_error *err) {
   const size_t n = s->n;
   if (spare(s, n, err) != PF_OK) return PF_ERR_NOMEM;
-  double **col[PF_GUARD_RUNCOLS] = {&s->tr.F_N, &s->tr.Fref_N, &s->tr.e_N, &s->tr.vref_V,
-                                    &s->tr.p1_Pa, &s->tr.pmu_Pa, &s->tr.Fmu_N, &s->tr.Fx_N};
-  double *own[PF_GUARD_RUNCOLS];
-  for (int c = 0; c < PF_GUARD_RUNCOLS; c++) {
+  double **col[PF_GUARD_RUNCOLS + 3] = {&s->tr.F_N,  &s->tr.Fref_N, &s->tr.e_N,  &s->tr.vref_V,
+                                        &s->tr.p1_Pa, &s->tr.pmu_Pa, &s->tr.Fmu_N, &s->tr.Fx_N,
+                                        &s->ys.Pmu,   &s->ys.zI,     &s->ys.zD};
+  double *own[PF_GUARD_RUNCOLS + 3];
+  for (int c = 0; c < PF_GUARD_RUNCOLS + 3; c++) {
     own[c] = *col[c];
     *col[c] = s->guard_F + (size_t)c * n;
   }
+  signed char *held = s->held;
+  const int dirty = s->held_dirty;
+  s->held = s->guard_held;
+  s->held_dirty = s->guard_held_dirty;
   const pf_sim_stats st0 = s->st;
   const int np = s->np, ngeo = s->ngeo;
-  s->np = s->ngeo = 0; /* the check needs F only */
+  s->np = s->ngeo = 0; /* a side run needs F only */
   pf_model ml;
-  tightened(m, 1.0 / PF_GUARD_CHECK, &ml);
+  tightened(m, 1.0 / f, &ml);
   pf_error e2;
   const pf_status st = pf__sim_run(&ml, s, &e2);
   g->guard_evals += s->st.rhs_evals;
-  g->guard_check_N = st == PF_OK ? max_change(own[0], s->tr.F_N, n) / (PF_GUARD_CHECK - 1.0) : INFINITY;
-  for (int c = 0; c < PF_GUARD_RUNCOLS; c++) *col[c] = own[c];
+  /* the spare F stays where the run wrote it: column 0 */
+  for (int c = 0; c < PF_GUARD_RUNCOLS + 3; c++) *col[c] = own[c];
+  s->guard_held_dirty = s->held_dirty;
+  s->held = held;
+  s->held_dirty = dirty;
   s->np = np;
   s->ngeo = ngeo;
   s->st = st0;
   s->tr.n = n;
   s->sens_valid = np > 0;
-  if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
-    if (err) *err = e2;
-    return st;
-  }
+  if ((st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) && err) *err = e2;
+  return st;
+}
+
+/* The check run (the first run's trace is in s): a side run at tolerances PF_GUARD_CHECK
+ * times looser; its estimate of the first run's error into g->guard_check_N (INFINITY if
+ * it did not finish). PF_OK, or PF_ERR_CANCELLED / PF_ERR_NOMEM. */
+static pf_status check(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
+  const pf_status st = side_run(m, s, PF_GUARD_CHECK, g, err);
+  if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) return st;
+  g->guard_check_N = st == PF_OK ? max_change(s->guard_F, s->tr.F_N, s->n) / (PF_GUARD_CHECK - 1.0) : INFINITY;
   return PF_OK;
 }
 
-/* The refinement run (the first run's trace is in s): its guard fields into g. */
+/* One refinement run: m at rtol and atol divided by f, after the trace's F (the previous
+ * run's) was copied to prev_F; the largest change of F into *change. The run's status (on
+ * a failure the trace is that run's, not the previous one's). */
+static pf_status rerun(const pf_model *m, pf_sim *s, double f, double *change, pf_error *err) {
+  memcpy(prev_F(s), s->tr.F_N, s->n * sizeof(double));
+  pf_model mt;
+  tightened(m, f, &mt);
+  const pf_status st = pf__sim_run(&mt, s, err);
+  if (st == PF_OK) *change = max_change(prev_F(s), s->tr.F_N, s->n);
+  return st;
+}
+
+/* The refined run's error (s holds it, prev_F the first run's F; d1 the change between
+ * them) where d1 alone does not prove it within the target: a side run between the two,
+ * sqrt(PF_GUARD_FACTOR) times tighter than the first, splits d1 into the change of each
+ * half, da and db, whose ratio rho = da / db is the factor by which the error shrinks per
+ * half (about 10 where the error is proportional to the tolerance), and db / (rho - 1)
+ * estimates the refined run's error (at least d1 / 99, the estimate for rho = 10). A rho
+ * above PF_GUARD_RHO_HALF_MAX (db far below da: the error stopped shrinking in the second
+ * half, a decision of the run that changed once and no more) proves nothing: INFINITY,
+ * as when the side run fails. PF_OK, or PF_ERR_CANCELLED / PF_ERR_NOMEM. */
+static pf_status split_estimate(const pf_model *m, pf_sim *s, double d1, pf_sim_stats *g, double *est,
+                                pf_error *err) {
+  const double q = sqrt(PF_GUARD_FACTOR);
+  *est = INFINITY;
+  const pf_status st = side_run(m, s, 1.0 / q, g, err);
+  if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) return st;
+  if (st != PF_OK) return PF_OK;
+  const double da = max_change(prev_F(s), s->guard_F, s->n), db = max_change(s->guard_F, s->tr.F_N, s->n);
+  const double rho = db > 0.0 ? da / db : INFINITY;
+  if (rho > 1.0 && rho <= PF_GUARD_RHO_HALF_MAX) *est = fmax(d1 / (PF_GUARD_FACTOR - 1.0), db / (fmin(rho, q) - 1.0));
+  return PF_OK;
+}
+
+/* The refinement (the first run's trace is in s): its guard fields into g. The change d1
+ * between the first run and the one PF_GUARD_FACTOR times tighter is (rho - 1) times the
+ * refined run's error, rho the factor by which the error shrank: about PF_GUARD_FACTOR
+ * (the error is proportional to the tolerance: on the sweep rho is 100 +/- 30 for most
+ * runs), so d1 / 99 estimates it. But some runs' errors shrink far less (rho of 6-7 on
+ * the sweep: a loop in a limit cycle whose errors went as the tolerance to the power 0.4,
+ * a quantised 10 kHz input sliding along a valve limit every few samples), and for them
+ * d1 / 99 was 14 times below the truth. So where the refined run's error could exceed the
+ * target for a rho down to PF_GUARD_RHO_MIN, split_estimate measures rho with a side run
+ * between the two; and where that estimate exceeds the target, the run is refined a
+ * second time, PF_GUARD_FACTOR tighter again: the ratio of the two changes, d1 / d2,
+ * measures rho, and d2 / (rho - 1) (rho at most PF_GUARD_FACTOR) estimates the error of
+ * the run returned, whose trace it then is (PF_GUARD_REFINED2). Where a step is not
+ * possible (PF_GUARD_TOL_MIN) or does not finish, the run at the last level that finished
+ * is returned; PF_GUARD_WARN wherever the estimate of the run returned exceeds the target. */
 static pf_status refine(const pf_model *m, pf_sim *s, pf_sim_stats *g, pf_error *err) {
-  const size_t n = s->n;
-  if (m->p.solver.rtol / PF_GUARD_FACTOR < PF_GUARD_TOL_MIN) {
+  const double rtol = m->p.solver.rtol, F = PF_GUARD_FACTOR;
+  const double target = PF_GUARD_TARGET_ATOL * m->p.solver.atol;
+  if (rtol / F < PF_GUARD_TOL_MIN) {
     g->guard |= PF_GUARD_WARN;
     return PF_OK;
   }
-  if (spare(s, n, err) != PF_OK) return PF_ERR_NOMEM;
-  memcpy(s->guard_F, s->tr.F_N, n * sizeof(double));
-  g->guard_evals += s->st.rhs_evals; /* the first run's, not returned */
-  pf_model mt;
-  tightened(m, PF_GUARD_FACTOR, &mt);
-  pf_error e2;
-  const pf_status st = pf__sim_run(&mt, s, &e2);
-  if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
-    if (err) *err = e2;
-    return st;
+  if (spare(s, s->n, err) != PF_OK) return PF_ERR_NOMEM;
+  double d1 = 0.0, d2 = 0.0;
+  for (int level = 1; level <= 2; level++) {
+    g->guard_evals += s->st.rhs_evals; /* the previous run's, not returned */
+    pf_error e2;
+    pf_status st = rerun(m, s, level == 1 ? F : F * F, level == 1 ? &d1 : &d2, &e2);
+    if (st == PF_ERR_CANCELLED || st == PF_ERR_NOMEM) {
+      if (err) *err = e2;
+      return st;
+    }
+    if (st != PF_OK) { /* restore the last run that finished (the same numbers again) */
+      g->guard |= PF_GUARD_WARN | PF_GUARD_BUDGET;
+      g->guard_evals += s->st.rhs_evals; /* the failed rerun's, up to where it stopped */
+      pf_model mt;
+      tightened(m, level == 1 ? 1.0 : F, &mt);
+      return pf__sim_run(&mt, s, err);
+    }
+    g->guard |= level == 1 ? PF_GUARD_REFINED : PF_GUARD_REFINED2;
+    g->guard_rtol = rtol / (level == 1 ? F : F * F);
+    if (level == 2) {
+      const double rho = d2 > 0.0 ? d1 / d2 : F;
+      g->guard_change_N = d2;
+      g->guard_error_N = rho > 1.0 ? d2 / (fmin(rho, F) - 1.0) : INFINITY;
+      break;
+    }
+    g->guard_change_N = d1;
+    g->guard_error_N = d1 / (F - 1.0);
+    if (!(d1 / (PF_GUARD_RHO_MIN - 1.0) > target)) break;
+    if (g->guard_error_N <= target && (st = split_estimate(m, s, d1, g, &g->guard_error_N, err)) != PF_OK)
+      return st;
+    if (g->guard_error_N <= target || rtol / (F * F) < PF_GUARD_TOL_MIN) break;
+    /* the second refinement takes about F^(1 / (q + 1)) times the steps (q: the lower order
+     * of the pair; 4.5-4.7 times on the sweep): a run that would exhaust the step budget is
+     * not started (on paper_free_motion at rtol 1e-10 such runs cost 4 M evaluations and
+     * then warned) */
+    const double grow = pow(F, m->p.solver.method == PF_METHOD_DP54 ? 0.2 : 1.0 / 3.0);
+    if ((double)(s->st.steps + s->st.rejected + s->st.kinks) * grow > m->p.solver.max_steps) {
+      g->guard |= PF_GUARD_BUDGET;
+      break;
+    }
   }
-  if (st != PF_OK) { /* restore the first run (the same numbers again) */
-    g->guard |= PF_GUARD_WARN | PF_GUARD_BUDGET;
-    g->guard_evals += s->st.rhs_evals; /* the failed rerun's, up to where it stopped */
-    return pf__sim_run(m, s, err);
-  }
-  g->guard |= PF_GUARD_REFINED;
-  g->guard_rtol = mt.p.solver.rtol;
-  g->guard_change_N = max_change(s->guard_F, s->tr.F_N, n);
-  g->guard_error_N = g->guard_change_N / (PF_GUARD_FACTOR - 1.0);
-  if (g->guard_error_N > PF_GUARD_TARGET_ATOL * m->p.solver.atol) g->guard |= PF_GUARD_WARN;
+  if (!(g->guard_error_N <= target)) g->guard |= PF_GUARD_WARN;
   return PF_OK;
 }
 
 /* A run with the decision pinned (pf_sim_pin_guard): one run, at the refined tolerances
- * for PF_GUARD_PIN_REFINED where the guard could refine. */
+ * of the pinned level (1: PF_GUARD_PIN_REFINED, 2: PF_GUARD_PIN_REFINED2) where the guard
+ * could refine that far, else at the deepest level it could reach, with PF_GUARD_WARN. */
 static pf_status pinned(const pf_model *m, pf_sim *s, pf_error *err) {
-  const int want = s->guard_pin == PF_GUARD_PIN_REFINED;
-  const int can = m->p.solver.rtol / PF_GUARD_FACTOR >= PF_GUARD_TOL_MIN;
+  const int want = s->guard_pin == PF_GUARD_PIN_REFINED2 ? 2 : s->guard_pin == PF_GUARD_PIN_REFINED;
+  int level = 0;
+  double f = 1.0;
+  while (level < want && m->p.solver.rtol / (f * PF_GUARD_FACTOR) >= PF_GUARD_TOL_MIN) {
+    level++;
+    f *= PF_GUARD_FACTOR;
+  }
   pf_model mt;
-  if (want && can) tightened(m, PF_GUARD_FACTOR, &mt);
-  const pf_status st = pf__sim_run(want && can ? &mt : m, s, err);
+  tightened(m, f, &mt);
+  const pf_status st = pf__sim_run(&mt, s, err);
   if (st != PF_OK) return st;
-  s->st.guard = PF_GUARD_PINNED | (want ? (can ? PF_GUARD_REFINED : PF_GUARD_WARN) : 0);
-  s->st.guard_rtol = want && can ? mt.p.solver.rtol : m->p.solver.rtol;
+  s->st.guard = PF_GUARD_PINNED | (level >= 1 ? PF_GUARD_REFINED : 0) | (level == 2 ? PF_GUARD_REFINED2 : 0) |
+                (level < want ? PF_GUARD_WARN : 0);
+  s->st.guard_rtol = mt.p.solver.rtol;
   return PF_OK;
 }
 
@@ -511,7 +631,7 @@ pf_status pf_simulate(const pf_model *m, pf_sim *s, pf_error *err) {
         p->solver.atol * PF_GUARD_CHECK <= PF_GUARD_CHECK_TOL_MAX) {
       if ((st = check(m, s, &g, err)) != PF_OK) return st;
       g.guard |= PF_GUARD_CHECKED;
-      risk = !(g.guard_check_N <= lim);
+      risk = !(g.guard_check_N <= PF_GUARD_CHECK_CLEAR * PF_GUARD_TARGET_ATOL * p->solver.atol);
     }
   }
   if (risk) {
@@ -538,13 +658,17 @@ void pf__sim_set_guard(pf_sim *s, int refine) {
 
 pf_guard_pin pf_guard_decision(const pf_sim_stats *st) {
   if (!st) return PF_GUARD_PIN_NONE;
-  return (st->guard & PF_GUARD_REFINED) ? PF_GUARD_PIN_REFINED : PF_GUARD_PIN_SET;
+  return (st->guard & PF_GUARD_REFINED2) ? PF_GUARD_PIN_REFINED2
+         : (st->guard & PF_GUARD_REFINED) ? PF_GUARD_PIN_REFINED
+                                          : PF_GUARD_PIN_SET;
 }
 
 pf_status pf_sim_pin_guard(pf_sim *s, pf_guard_pin pin, pf_error *err) {
   if (!s) return pf_seterr(err, PF_ERR_INVALID, "pf_sim_pin_guard: NULL workspace");
-  if (pin != PF_GUARD_PIN_NONE && pin != PF_GUARD_PIN_SET && pin != PF_GUARD_PIN_REFINED)
-    return pf_seterr(err, PF_ERR_INVALID, "pf_sim_pin_guard: pin %d: expected 0 (none), 1 (set) or 2 (refined)",
+  if (pin != PF_GUARD_PIN_NONE && pin != PF_GUARD_PIN_SET && pin != PF_GUARD_PIN_REFINED &&
+      pin != PF_GUARD_PIN_REFINED2)
+    return pf_seterr(err, PF_ERR_INVALID,
+                     "pf_sim_pin_guard: pin %d: expected 0 (none), 1 (set), 2 (refined) or 3 (refined twice)",
                      (int)pin);
   s->guard_pin = pin;
   return PF_OK;
@@ -555,7 +679,7 @@ void pf_guard_warning(const pf_sim_stats *st, double target_N, char *buf, size_t
   buf[0] = '\0';
   if (!st || !(st->guard & PF_GUARD_WARN)) return;
   const int g = st->guard;
-  const char *why = (g & PF_GUARD_BUDGET) ? "a refinement run did not finish (step budget solver.max_steps)"
+  const char *why = (g & PF_GUARD_BUDGET) ? "a refinement run did not or would not finish (step budget solver.max_steps)"
                     : (g & PF_GUARD_REFINED) ? "the refined runs still differ by more than that"
                                              : "no refinement was possible at this tolerance";
   const char *cause = (g & PF_GUARD_TRANSIENT)

@@ -355,7 +355,8 @@ typedef struct pf_sim_stats {
    * the linearised closed loop at a few samples predicts how much the solver's local
    * errors add up in F; where that may exceed the contract (PF_GUARD_TARGET_ATOL times
    * solver.atol newtons), the run is repeated at tolerances 100x tighter and that trace is
-   * returned (PF_GUARD_WARN if its estimated error is still above the target). The other members describe the
+   * returned (once more 100x tighter where the change does not prove its error within the
+   * target; PF_GUARD_WARN if its estimated error is still above the target). The other members describe the
    * run returned. */
   int guard;               /* PF_GUARD_* bits, 0 when the guard saw no risk */
   double guard_decay_per_s; /* slowest decay rate of the linearised closed loop over the
@@ -386,7 +387,9 @@ typedef struct pf_sim_stats {
                                (lightly damped valve or loop, strong integral gain, an
                                integrator winding up against a slack tendon, a limit cycle) */
 #define PF_GUARD_BUDGET 16  /* a refinement run stopped (step budget solver.max_steps or
-                               another failure): the result of the last run that completed */
+                               another failure), or a second refinement was not started since
+                               its steps would exceed the budget: the result of the last run
+                               that completed */
 #define PF_GUARD_TRANSIENT 32 /* cause: a transient far from the settled loop (the valve and
                                muscle pressures apart, the flow off its laminar branch), where
                                the loop is less damped than settled */
@@ -395,6 +398,9 @@ typedef struct pf_sim_stats {
 #define PF_GUARD_PINNED 128 /* the decision was pinned (pf_sim_pin_guard): one run, no
                                linearisation, check or refinement; REFINED if at the refined
                                tolerances */
+#define PF_GUARD_REFINED2 256 /* (with REFINED) the trace returned is from a second refinement,
+                               PF_GUARD_FACTOR^2 tighter: the first one's change did not prove
+                               its error within the target (docs/model.md section 9) */
 /* A refinement run divides solver.rtol and solver.atol by this factor (once), never
  * below PF_GUARD_TOL_MIN: with rtol / PF_GUARD_FACTOR below it the guard cannot refine
  * (PF_GUARD_WARN). */
@@ -461,12 +467,15 @@ void pf_sim_set_cancel(pf_sim *s, pf_sim_cancel_fn cancel, void *user);
 typedef enum pf_guard_pin {
   PF_GUARD_PIN_NONE = 0,   /* the default: the guard decides after each run (above) */
   PF_GUARD_PIN_SET = 1,    /* one run at the model's solver.rtol and solver.atol */
-  PF_GUARD_PIN_REFINED = 2 /* one run at solver.rtol and solver.atol / PF_GUARD_FACTOR: the
+  PF_GUARD_PIN_REFINED = 2, /* one run at solver.rtol and solver.atol / PF_GUARD_FACTOR: the
                               tolerances of a refined run */
+  PF_GUARD_PIN_REFINED2 = 3 /* one run at solver.rtol and solver.atol / PF_GUARD_FACTOR^2: the
+                              tolerances of a run refined twice (PF_GUARD_REFINED2) */
 } pf_guard_pin;
 /* The pin that repeats the decision behind a finished run whose statistics are st
- * (pf_sim_get_stats, of any workspace): PF_GUARD_PIN_REFINED if st->guard has
- * PF_GUARD_REFINED (the trace returned was from the refined run), else PF_GUARD_PIN_SET
+ * (pf_sim_get_stats, of any workspace): PF_GUARD_PIN_REFINED2 if st->guard has
+ * PF_GUARD_REFINED2, PF_GUARD_PIN_REFINED if it has PF_GUARD_REFINED (the trace returned
+ * was from the refined run), else PF_GUARD_PIN_SET
  * (no risk seen, a check that cleared the run, a refinement that did not finish or was
  * not possible); PF_GUARD_PIN_NONE for st NULL. */
 pf_guard_pin pf_guard_decision(const pf_sim_stats *st);
@@ -479,12 +488,13 @@ pf_guard_pin pf_guard_decision(const pf_sim_stats *st);
  * of the quotient use the same tolerances (relative to each model's solver.rtol/atol).
  * A pinned pf_simulate makes one run at the pinned tolerances: no linearisation, check or
  * refinement; its statistics carry PF_GUARD_PINNED (plus PF_GUARD_REFINED for
- * PF_GUARD_PIN_REFINED), guard_rtol the rtol used and the other guard_* members 0. Its
+ * PF_GUARD_PIN_REFINED, and PF_GUARD_REFINED2 as well for PF_GUARD_PIN_REFINED2),
+ * guard_rtol the rtol used and the other guard_* members 0. Its
  * trace is bit-identical to what an unpinned run returns whose guard made that decision.
  * A PF_GUARD_PIN_REFINED run that fails (step budget) returns its error: it does not fall
- * back to the set tolerances, which would mix the two settings again. Where solver.rtol /
- * PF_GUARD_FACTOR < PF_GUARD_TOL_MIN the guard could not have refined: the run is made at
- * the set tolerances and carries PF_GUARD_WARN. The pin stays until changed (per
+ * back to the set tolerances, which would mix the two settings again. Where the pinned
+ * tolerances would be below PF_GUARD_TOL_MIN the guard could not have refined that far:
+ * the run is made at the tightest level above it and carries PF_GUARD_WARN. The pin stays until changed (per
  * workspace; no global state); PF_GUARD_PIN_NONE restores the default. PF_OK, or
  * PF_ERR_INVALID (message) for s NULL or pin not a pf_guard_pin; err may be NULL. */
 pf_status pf_sim_pin_guard(pf_sim *s, pf_guard_pin pin, pf_error *err);

@@ -41,7 +41,10 @@ typedef struct pf_geo {
                             th = (a1 - a1[i]) / (a1[i+1] - a1[i]): v = v_i + th (c1 + th (c2 + th c3)) */
   int dstate;            /* derivatives: 1 ready, -1 unavailable (toggle) */
   int herm;              /* segment [i, i+1]: 2 constant a1 (cached values exact), 1 cubic
-                            Hermite in a1, 0 closed form (wide segment or no derivatives) */
+                            Hermite in a1, 0 closed form (wide segment, no derivatives, or
+                            hfail) */
+  int hfail;             /* segment [i, i+1]: the Hermite missed the closed form at the
+                            midpoint (fill_geo; PF_HERMITE_CHECK_DA, PF_HERMITE_REL) */
   double th1, th2, beta;  /* pose angles for the trace */
   double dth1, dth2, dbeta; /* and their a1-derivatives (dstate = 1) */
 } pf_geo;
@@ -155,6 +158,22 @@ static inline void pf__tseg_set(pf_tseg *T, int j, int c, double v) { T->q[j][c 
  * fast motions sampled slowly have such segments: the shipped 1 kHz inputs move at most
  * 0.008 rad per sample. */
 #define PF_HERMITE_MAX_DA 0.02
+/* That interpolation error depends on the linkage as well: on a drawn one (the sweep's
+ * C_wide case 1551 of seed 3, a chirp at 250 Hz) segments of 0.018 rad missed kF by
+ * 3e-6 of its size and F by 1.7e-4 N, an error no solver tolerance reduces (so the
+ * accuracy guard's runs at other tolerances could not see it). So each segment wider
+ * than PF_HERMITE_CHECK_DA compares its Hermite with the closed form at its midpoint
+ * (where the error of a cubic Hermite, th^2 (1 - th)^2 times a smooth factor, is
+ * largest) and takes the closed form where kF, kW1 or l5 miss by more than
+ * PF_HERMITE_REL times the quantity's largest magnitude over the input: kF and l5 to
+ * 1e-8 (F = kF F_x with |F_x| up to ~240 N, and 1e-8 of l5 is 1e-9 m, a few 1e-6 N
+ * through a stiff muscle), kW1 to 1e-7 (its weight term m_c g kW1 is below ~1 N). The
+ * shipped inputs pass (steps: 6e-9, 2.6e-8 and 2e-9 at its widest segments of 0.0065
+ * rad). Below PF_HERMITE_CHECK_DA the error (as da^4) is 1e-4 times the case above. */
+#define PF_HERMITE_CHECK_DA 1e-3
+#define PF_HERMITE_REL_KF 1e-8
+#define PF_HERMITE_REL_KW1 1e-7
+#define PF_HERMITE_REL_L5 1e-8
 
 /* What a sensitivity parameter is to the right-hand side. SP_GEO: a dimension of the
  * linkage, entering through kF, kW1 and l5 (differentiated by central differences of the
@@ -276,8 +295,11 @@ struct pf_sim {
   void *cancel_user;
   pf__slide_fn slide_hook; /* tests: may be NULL (pf__sim_set_slide_hook) */
   void *slide_user;
-  double *guard_F;  /* the accuracy guard's (guard.c) copy of the previous run's F */
+  double *guard_F;  /* the accuracy guard's (guard.c) spare columns: a side run's trace
+                       columns and state (ys), the previous run's F */
   size_t guard_cap; /* its length */
+  signed char *guard_held; /* a side run's held marks (nmax) */
+  int guard_held_dirty;    /* 1: some guard_held[k] is not 0 */
   int guard_off;    /* 1: no refinement runs (pf__sim_set_guard) */
   pf_guard_memo guard_memo[2 * PF_GUARD_POINTS]; /* window j settled, PF_GUARD_POINTS + j own */
   int guard_pin;    /* pf_guard_pin: the decision pinned (pf_sim_pin_guard), 0: none */

@@ -523,7 +523,7 @@ void pf_sim_destroy(pf_sim *s) {
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
   free(s->geo); free(s->samp_buf); free(s->tseg); free(s->tseg_ok); free(s->tkin); free(s->tnode); free(s->buf);
-  free(s->ys.Pmu); free(s->held); free(s->guard_F);
+  free(s->ys.Pmu); free(s->held); free(s->guard_F); free(s->guard_held);
   free(s);
 }
 
@@ -620,7 +620,7 @@ static void geo_segments(pf_sim *s) {
     pf_geo *g = &s->geo[i];
     const double da = s->a1[i + 1] - s->a1[i];
     g->inv_da = 0.0;
-    g->herm = da == 0.0 ? 2 : (fabs(da) <= PF_HERMITE_MAX_DA && g->dstate == 1 && g[1].dstate == 1);
+    g->herm = da == 0.0 ? 2 : (fabs(da) <= PF_HERMITE_MAX_DA && g->dstate == 1 && g[1].dstate == 1 && !g->hfail);
     if (g->herm == 1) {
       g->inv_da = 1.0 / da;
       const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
@@ -634,6 +634,35 @@ static void geo_segments(pf_sim *s) {
     }
   }
   s->geo[s->n - 1].herm = 0;
+}
+
+/* Whether each segment's cubic Hermite in a1 (geo_segments) would miss the closed form at
+ * its midpoint by more than PF_HERMITE_REL of a quantity's largest magnitude over the
+ * input (sim_internal.h): pf_geo.hfail, so that the segment takes the closed form. Only
+ * segments wider than PF_HERMITE_CHECK_DA that could keep a Hermite are evaluated. */
+static void hermite_check(const pf_model *m, pf_sim *s) {
+  double mx[3] = {0.0, 0.0, 0.0};
+  for (size_t i = 0; i < s->n; i++) {
+    const pf_geo *g = &s->geo[i];
+    const double v[3] = {g->kF, g->kW1, g->l5};
+    for (int q = 0; q < 3; q++) mx[q] = fmax(mx[q], fabs(v[q]));
+  }
+  const double tol[3] = {PF_HERMITE_REL_KF * mx[0], PF_HERMITE_REL_KW1 * mx[1], PF_HERMITE_REL_L5 * mx[2]};
+  for (size_t i = 0; i < s->n; i++) {
+    pf_geo *g = &s->geo[i];
+    g->hfail = 0;
+    if (i + 1 == s->n) break;
+    const double da = s->a1[i + 1] - s->a1[i];
+    if (!(fabs(da) > PF_HERMITE_CHECK_DA && fabs(da) <= PF_HERMITE_MAX_DA && g->dstate == 1 && g[1].dstate == 1))
+      continue;
+    pf_kin k;
+    if (pf__kin(m, s->a1[i] + 0.5 * da, &k, NULL) != PF_OK) { g->hfail = 1; continue; }
+    const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
+    const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
+    const double ex[3] = {k.kF, k.kW1, k.l5};
+    for (int q = 0; q < 3; q++) /* the Hermite at th = 1/2: the mean and da (v0' - v1') / 8 */
+      if (!(fabs(0.5 * (v0[q] + v1[q]) + 0.125 * da * (d0[q] - d1[q]) - ex[q]) <= tol[q])) g->hfail = 1;
+  }
 }
 
 /* The cache (pf_geo) depends on the input and on pf_params.linkage, compared whole and
@@ -673,6 +702,7 @@ static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
       g->dth1 = dk.theta1; g->dth2 = dk.theta2; g->dbeta = dk.beta;
     }
   }
+  hermite_check(m, s);
   memcpy(&s->geo_key, &p->linkage, sizeof s->geo_key);
   geo_segments(s);
   s->geo_valid = 1;
@@ -1331,10 +1361,20 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
  * sliding starts where both sides of the switch push into it and the limit is within
  * reach (dp_tol: the valve pressure tolerance, Pa); a step that crossed the limit
  * without sliding (near = 2) makes z_I's sensitivities jump (pf__freeze_jump). A change of mode re-evaluates the
- * first stage and the switching functions at the step's end in the new mode. */
-static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int near, size_t k0,
+ * first stage and the switching functions at the step's end in the new mode.
+ * knot: the step ended exactly on input sample k1 - 1 of a linear interpolant, whose slope
+ * jumps there; h0 and h1 read da1/dt, and the step's last stage took the slope of the
+ * segment before. The decisions are made with the segment after it (the one the next step
+ * integrates): while sliding, the switching functions are evaluated again there first.
+ * Decided on the old slope, a mode that must end at the knot went on into the next step,
+ * whose secant search for the sign change cannot find a jump at its start: the exit came
+ * a fraction of a step late, an error of first order in the step (so 100 times tighter
+ * tolerances reduced it only 4-5 times) and out of the accuracy guard's sight: up to
+ * 1e-3 N on the sweep's linear-interpolant PI and PID runs. */
+static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int near, int knot, size_t k0,
                                                         size_t k1, double dp_tol, pf_error *err) {
   pf_sim *s = c->s;
+  if (knot) s->seg = k1 - 1; /* pf__seg_at keeps it at t = t[k1 - 1]: the segment after the knot */
   if (c->slide) {
     pf__slide_obs o;
     /* the samples this step stored: the command was held at the limit (outputs() would
@@ -1342,6 +1382,7 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
     for (size_t k = k0; k < k1; k++) s->held[k] = (signed char)c->slide;
     s->held_dirty = 1;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, &o) != PF_OK) return fail_msg(c, err);
+    if (knot && eval_mode(c, R->t, R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
     s->st.slide_s += R->h;
     const double h0 = R->g0[2], h1 = R->g0[3];
     o.lambda = h0 / (h0 + h1);
@@ -1444,7 +1485,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       if ((st = rk_accept(c, R, &next, hot, err)) != PF_OK) return st;
       if (h_knot > 0.0 && next < s->n) R->t = s->t[next - 1]; /* exactly on the sample */
       if (ai && (c->slide || near) && next < s->n &&
-          (st = slide_update(c, R, near, k0, next, atol[0], err)) != PF_OK)
+          (st = slide_update(c, R, near, knots && h_knot > 0.0, k0, next, atol[0], err)) != PF_OK)
         return st;
       s->st.steps++;
       if (s->cancel && s->cancel(R->t, s->cancel_user))

@@ -272,8 +272,8 @@ int main(void) {
   pinned_runs(b.s, hi, b.Fp, b.Fm);
   CHECK(pf_guard_decision(NULL) == PF_GUARD_PIN_NONE);
   CHECK(pf_sim_pin_guard(NULL, PF_GUARD_PIN_SET, &err) == PF_ERR_INVALID);
-  CHECK(pf_sim_pin_guard(b.s, (pf_guard_pin)3, &err) == PF_ERR_INVALID);
-  CHECK_STR_CONTAINS(err.msg, "pin 3");
+  CHECK(pf_sim_pin_guard(b.s, (pf_guard_pin)4, &err) == PF_ERR_INVALID);
+  CHECK_STR_CONTAINS(err.msg, "pin 4");
 
   free(b.Fp);
   free(b.Fm);
