@@ -5,7 +5,7 @@
  * Each draw simulates the run with a perturbed recorded angle at the coarse tolerance
  * (1e-6) and takes u = r(draw) - r0, r0 the residuals of the recorded angles at the same
  * tolerance; J^T u (g) enters the covariance. On the synthetic steps run (true parameters)
- * the guard's check at 1e-6 decides to refine near valve.zeta = 1.02, and a draw there can
+ * the guard's check at 1e-6 decides to refine near valve.zeta = 1.13, and a draw there can
  * be refined where r0 is not (or the reverse): its u then carries the refinement's change
  * of F (the unrefined run's whole error) instead of a difference of two runs at the same
  * tolerance, whose errors largely cancel. The draws repeat r0's decision
@@ -202,7 +202,7 @@ int main(void) {
   CHECK(pf_sim_set_input(b.ref, T, d.time_s, d.alpha1_rad, NULL, &err) == PF_OK);
 
   /* the switching point of the decision at the coarse tolerance, to a relative 1e-5 */
-  double lo = 0.95, hi = 1.1;
+  double lo = 0.95, hi = 1.25;
   const int bracket = refined_at(b.ref, lo) && !refined_at(b.ref, hi);
   CHECK(bracket);
   while (bracket && hi / lo - 1 > 1e-5) {
