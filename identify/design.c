@@ -87,16 +87,25 @@ pf_status pf_design_check_options(const pf_design_options *o, const pf_params *p
     return pf_seterr(err, PF_ERR_INVALID, "levels = %d: expected 2..%d", o->levels, PF_DESIGN_MAXLEVELS);
   if (!(o->min_hold_s > 0))
     return pf_seterr(err, PF_ERR_INVALID, "minimum hold %g s: expected > 0", o->min_hold_s);
+  /* in samples (a hold is a whole number of them): say so, or a short duration at a low
+   * rate reads "0.02 s do not fit in 0.05 s" */
   if ((double)o->levels * (double)hold_samples(o) > (double)(n_samples(o) - 1))
     return pf_seterr(err, PF_ERR_INVALID,
-                     "%d levels x minimum hold %g s = %g s do not fit in the duration %g s", o->levels,
-                     o->min_hold_s, o->levels * o->min_hold_s, o->duration_s);
+                     "%d levels x minimum hold %g s = %g s do not fit in the duration %g s (at %g Hz: "
+                     "%d x %ld samples needed, %zu sample intervals available)", o->levels, o->min_hold_s,
+                     o->levels * (double)hold_samples(o) / o->rate_Hz, o->duration_s, o->rate_Hz, o->levels,
+                     hold_samples(o), n_samples(o) - 1);
   if (o->setpoints < 1 || o->setpoints > PF_DESIGN_MAXLEVELS)
     return pf_seterr(err, PF_ERR_INVALID, "set-points = %d: expected 1..%d (at most one per level is used)",
                      o->setpoints, PF_DESIGN_MAXLEVELS);
-  if ((o->closed || o->setpoints > 1) && !(o->ramp_s > 0 && o->ramp_s < o->min_hold_s))
-    return pf_seterr(err, PF_ERR_INVALID, "ramp %g s: expected in (0, minimum hold %g s)", o->ramp_s,
-                     o->min_hold_s);
+  /* ramps only between alpha_1 set-points: closed loop, or replay over a range with more
+   * than one set-point (one fixed alpha_1 has none) */
+  const int ramps = o->closed || (o->alpha1_hi_rad > o->alpha1_lo_rad && o->setpoints > 1 && o->levels > 1);
+  if (ramps && !(o->ramp_s > 0 && o->ramp_s < o->min_hold_s))
+    return pf_seterr(err, PF_ERR_INVALID,
+                     "minimum hold %g s: must be longer than the ramp of %g s between alpha_1 set-points "
+                     "(closed loop, or replay over an alpha_1 range with more than one set-point)",
+                     o->min_hold_s, o->ramp_s);
   if (!(o->max_force_N > 0) || !isfinite(o->max_force_N))
     return pf_seterr(err, PF_ERR_INVALID, "maximum force %g N: expected > 0", o->max_force_N);
   if (!(o->max_pressure_Pa > 0) || !isfinite(o->max_pressure_Pa))

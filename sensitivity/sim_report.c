@@ -159,6 +159,56 @@ static void slack_note(pf_report *r, const pf_params *p, const pf_trace *tr) {
                  lo, hi);
 }
 
+/* "What to trust": the accuracy guard's verdict on the solver error in F (docs/model.md
+ * section 9), a replayed command the valve clips, and how many physical parameters are
+ * still the paper's defaults (the force is then the model's prediction for that device,
+ * not for the user's). */
+static void trust_section(pf_report *r, const pf_params *p, const pf_param_origins *o,
+                          const pf_run_data *run, const pf_sim_stats *st, int vref_replayed) {
+  pf_report_heading(r, 2, "What to trust");
+  const double target = PF_GUARD_TARGET_ATOL * p->solver.atol;
+  if (st && (st->guard & PF_GUARD_WARN)) {
+    char w[512];
+    pf_guard_warning(st, target, w, sizeof w);
+    pf_report_warning(r, "Solver accuracy: %s", w);
+  } else if (st && (st->guard & PF_GUARD_REFINED)) {
+    pf_report_bullet(r, "Solver accuracy: the accuracy guard (docs/model.md section 9) re-ran the "
+                        "simulation at rtol = atol = %.3g; its estimate of |F - F_converged| is %.2g N, "
+                        "within the target of %.2g N.", st->guard_rtol, st->guard_error_N, target);
+  } else if (st) {
+    pf_report_bullet(r, "Solver accuracy: the accuracy guard (docs/model.md section 9) predicted "
+                        "|F - F_converged| = %.2g N at these tolerances, within the target of %.2g N "
+                        "(an estimate from the linearised loop, not a bound).",
+                     fmax(st->guard_predicted_N, st->guard_check_N), target);
+  }
+  if (vref_replayed && run && run->vref_V) {
+    size_t out = 0, first = 0;
+    for (size_t i = 0; i < run->n; i++)
+      if (run->vref_V[i] < p->valve.V_min || run->vref_V[i] > p->valve.V_max)
+        if (out++ == 0) first = i;
+    if (out)
+      pf_report_warning(r, "%zu of %zu recorded V_ref samples (first at t = %.6g s: %.6g V) lie outside "
+                           "the valve's range [%.6g, %.6g] V (valve.V_min, valve.V_max); the replay "
+                           "clips them, so the plant saw another command than the file holds.",
+                        out, run->n, run->time_s[first], run->vref_V[first], p->valve.V_min, p->valve.V_max);
+  }
+  int nphys = 0, ndef = 0;
+  for (int i = 0; o && i < pf_param_count(); i++) {
+    if (!pf_param_is_physical(i)) continue;
+    nphys++;
+    ndef += strcmp(o->where[i], "default") == 0;
+  }
+  if (ndef)
+    pf_report_bullet(r, "Parameters: %d of the %d physical parameters are the built-in defaults (the "
+                        "paper's Table 1 device; 'default' in the table below), not values measured or "
+                        "fitted for your device: the force is the model's prediction for that device. "
+                        "`pamfinger identify` fits the uncertain ones to a recorded run.", ndef, nphys);
+  pf_report_bullet(r, "Model: the numbers are the plant model's (docs/model.md: the paper's "
+                      "linkage statics, muscle law, second-order valve and ISO 6358 flow, an isothermal "
+                      "muscle pressure), not a measurement; how far it matches a real device is what "
+                      "`pamfinger identify` measures on recorded runs.");
+}
+
 pf_status pf_sim_report_write(const char *dir, const char *title, const pf_params *p,
                         const pf_param_origins *o, const pf_run_data *run, const pf_trace *tr,
                         const pf_sim_stats *st, int vref_replayed, pf_error *err) {
@@ -191,6 +241,7 @@ pf_status pf_sim_report_write(const char *dir, const char *title, const pf_param
                       p->linkage.alpha_min * PF_DEG_PER_RAD, p->linkage.alpha_max * PF_DEG_PER_RAD,
                       st->first_outside_t, st->outside_a1 * PF_DEG_PER_RAD);
   if (sm.slack_fraction > 0) slack_note(r, p, tr);
+  trust_section(r, p, o, run, st, vref_replayed);
   pf_report_heading(r, 2, "Plots");
   if (run && (run->force_N || run->pmu_Pa))
     pf_report_para(r, "Measured channels are the grey points, drawn under the model's lines.");
