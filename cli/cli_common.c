@@ -474,7 +474,8 @@ void cli_getopt_init(cli_getopt *g, cli_ctx *c, int argc, char **argv, const str
 
 int cli_getopt_next(cli_getopt *g) {
   for (;;) {
-    const int ch = getopt_long(g->argc, g->argv, g->shorts, g->opts, NULL);
+    int idx = -1;
+    const int ch = getopt_long(g->argc, g->argv, g->shorts, g->opts, &idx);
     if (ch == -1) {
       if (optind < g->argc) g->rc = cli_usage_error(g->c, "unexpected argument '%s'", g->argv[optind]);
       else if (g->given['q'] && g->given['v']) /* else one of them would be ignored */
@@ -487,6 +488,12 @@ int cli_getopt_next(cli_getopt *g) {
     }
     /* 0: an option with a flag pointer, which getopt_long has already stored; not the end
      * of the options (the remaining ones must still be read) and nothing for the caller */
+    /* --sigma "" or --columns "": no option takes an empty value (a list would be read as
+     * "nothing given" and the defaults used silently, a file name fails as ": cannot open") */
+    if (idx >= 0 && g->opts[idx].has_arg == required_argument && optarg && !optarg[0]) {
+      g->rc = cli_usage_error(g->c, "--%s: empty value (expected a file name or value)", g->opts[idx].name);
+      return CLI_GETOPT_END;
+    }
     if (ch == 0) continue;
     g->given[(unsigned char)ch] = 1;
     if (!strchr(g->shorts + 1, ch)) return ch; /* the caller's option */

@@ -380,7 +380,11 @@ int id_jac_cb(const double *x, double *r, double *J, void *user) {
 
 static int iter_cb(const pf_lsq_iter *it, void *user) {
   id_lane *L = user;
-  if (!L->call_iter || !L->P->o->iter_cb) return 0;
+  if (!L->call_iter) {
+    if (L->stop && atomic_load(L->stop)) return L->cancelled = 1;
+    return 0;
+  }
+  if (!L->P->o->iter_cb) return 0;
   pf_lsq_iter i2 = *it; /* one count over both phases */
   i2.iteration += L->it_offset;
   int stop = L->P->o->iter_cb(L->start, L->nstarts, &i2, L->P->o->iter_user);
@@ -474,7 +478,7 @@ typedef struct ms_ctx {
   pf_id_start *st;          /* result slots */
   pf_lsq_summary *sum;      /* per start */
   char (*msg)[PF_ERRMSG_LEN];
-  int cancelled;
+  atomic_int cancelled; /* raised by starts_progress (calling thread) and start_task (workers) */
   const pf_id_options *o;
 } ms_ctx;
 
@@ -643,8 +647,10 @@ static int run_starts(const id_prob *P, id_lane *lanes, int nlanes, const double
   }
   if (!st) {
     ms_ctx c = {P, lanes, lsq, lo, pts, xend, res->starts, sum, msg, 0, o};
+    for (int t = 0; t < nlanes; t++) lanes[t].stop = nlanes > 1 ? &c.cancelled : NULL;
     st = pf_parallel_for((size_t)ns, nlanes, start_task, &c, nlanes > 1 ? starts_progress : NULL, &c);
-    if (st == PF_ERR_CANCELLED || c.cancelled) {
+    for (int t = 0; t < nlanes; t++) lanes[t].stop = NULL; /* c ends here */
+    if (st == PF_ERR_CANCELLED || atomic_load(&c.cancelled)) {
       st = pf_seterr(err, PF_ERR_CANCELLED, "identification cancelled by the callback");
       for (int k = 0; k < ns; k++)
         if (res->starts[k].status == PF_ERR_CANCELLED || k == ns - 1) {

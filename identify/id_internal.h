@@ -8,6 +8,7 @@
 #ifndef PF_ID_INTERNAL_H
 #define PF_ID_INTERNAL_H
 
+#include <stdatomic.h>
 #include "pf_identify.h"
 
 /* The problem, shared read-only by all lanes during the solves. */
@@ -45,6 +46,10 @@ typedef struct id_lane {
   long n_sims, n_res, n_jac;
   double sim_s;
   int start, nstarts, cancelled, call_iter;
+  /* parallel starts (call_iter 0): the flag the starts' progress callback raises on the
+   * calling thread (SIGINT), polled at every iteration so that a cancel stops the running
+   * starts within one iteration, not when each of them finishes; NULL: none */
+  const atomic_int *stop;
   double rtol;                   /* > 0: the simulations use this solver tolerance (the
                                     coarse phase) instead of the base one */
   int it_offset;                 /* iterations of earlier phases, for the callback */

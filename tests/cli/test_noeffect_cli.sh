@@ -9,7 +9,8 @@
 # closed (or above --levels: clipped), identify --seed with one start and --loss none:A,
 # synthesize evaluate with the synthesis options (--out, --input-out: no file was written,
 # --seed, --popsize, --generations, --bound) and --pip-ratio/--mcp-range without
-# --objective path, --quiet with --verbose (quiet won). Two --set of one parameter (also by its short name) are refused like a
+# --objective path, --quiet with --verbose (quiet won), an empty option value (--sigma ""
+# fitted with the default noise levels). Two --set of one parameter (also by its short name) are refused like a
 # duplicate key in a parameter file (the first was overridden silently); blanks around
 # the key and the value of --set are trimmed as the parameter file's reader does, so one
 # text gives one value in both. The same options in the modes that read them still work.
@@ -64,6 +65,14 @@ expect 2 "--quiet and --verbose exclude each other" -- "$PF" simulate --input in
 expect 2 "--quiet and --verbose exclude each other" -- "$PF" sensitivity --input in.csv --verbose --quiet
 [ -e q.csv ] && fail "a refused simulation wrote q.csv"
 expect 2 "--duration '1e400': not a finite number (expected 0.001 to 600 s)" -- "$PF" design --out d.csv --duration 1e400
+
+# an empty value: --sigma "" and --columns "" ran with the defaults as if not given
+R2="$D/synthetic/steps_noisy.csv"
+expect 2 "--sigma: empty value" -- "$PF" identify --data "$R2" --out f.ini --sigma ""
+expect 2 "--sigma: empty value" -- "$PF" design --out d.csv --sigma ""
+expect 2 "--columns: empty value" -- "$PF" simulate --input in.csv --output q.csv --columns ""
+expect 2 "--set: empty value" -- "$PF" params --set ""
+[ -e f.ini ] || [ -e d.csv ] || [ -e q.csv ] && fail "an empty option value wrote output"
 
 # --set: one value per parameter; blanks as in a parameter file
 expect 2 "--set 'muscle.E=1e6' and --set ' E = 2e6' both set muscle.E; give it once" -- \

@@ -43,10 +43,11 @@ done
 
 # --- design: --robust-box, --max-corr as every number option
 for o in "--robust-box 1|(1, 10]" "--robust-box 11|(1, 10]" "--robust-box nan|(1, 10]" "--robust-box 1.5x|(1, 10]" \
-  "--max-corr 0|(0, 1]" "--max-corr 1.01|(0, 1]" "--max-corr -0.5|(0, 1]" "--max-corr ''|(0, 1]"; do
+  "--max-corr 0|(0, 1]" "--max-corr 1.01|(0, 1]" "--max-corr -0.5|(0, 1]"; do
   opt=${o%%|*}; eval "set -- $opt"
   expect 2 "$1 '$2': expected a finite number in ${o#*|}" -- "$PF" design --out e.csv --robust 2 "$1" "$2"
 done
+expect 2 "--max-corr: empty value" -- "$PF" design --out e.csv --robust 2 --max-corr "" # no option takes one
 [ -e e.csv ] && fail "design wrote e.csv for a usage error"
 
 # --- an output file and the output directory of one name: refused before the work

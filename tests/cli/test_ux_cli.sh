@@ -96,11 +96,11 @@ expect 1 "failed (exit 1)" -- "$PF" demo --quick --data data --out newo
 [ -e newo ] && fail "demo: a failed demo left its new output directory: $(find newo | head -3)"
 no_temps "a failed demo"
 
-# --- an empty file name names the option (not ": cannot open"); a repeatable file option
-# (--data) and a library reader say "empty file name"
+# --- an empty file name names the option (not ": cannot open"); so does a repeatable
+# file option (--data): no option takes an empty value
 expect 2 "pamfinger simulate: error: --input: empty value" -- "$PF" simulate --input "" --output e.csv
 expect 2 "--params: empty value" -- "$PF" params --params ""
-expect 1 "empty file name" -- "$PF" identify --data "" --out e.ini
+expect 2 "--data: empty value" -- "$PF" identify --data "" --out e.ini
 grep -q ": cannot open" err.txt && fail "identify --data '': $(cat err.txt)"
 [ -e e.csv ] || [ -e e.ini ] && fail "empty file name: an output was written"
 
