@@ -304,6 +304,7 @@ int cmd_sensitivity(int argc, char **argv, pf_outset *outer) {
   const int meth = pf_study_method_parse(method ? method : "local");
   if (meth < 0) return cli_usage_error(&c, "--method '%s': expected local, sweep, grid, morris or sobol", method);
   if (method_options(&g, meth) != CLI_OK) return CLI_USAGE;
+  if (force && cli_no_effect(&g, "max-runs,max-time", " with --force (which lifts both limits)")) return CLI_USAGE;
   if (!in) return cli_usage_error(&c, "--input IN.csv is required");
   if (levels % 2) return cli_usage_error(&c, "--levels %ld: the number of Morris levels must be even", levels);
   pf_study_options so;

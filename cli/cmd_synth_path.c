@@ -119,13 +119,13 @@ typedef struct path_pts {
   char unit[16];
 } path_pts;
 
-/* Which of x, y, theta a header name is (-1: another column); unit/scale as a side effect. */
+/* Which of x, y, theta a header name is (-1: another column); the unit of x_UNIT / y_UNIT
+ * into unit (x first; "" for none) and the angle scale as a side effect. */
 static int pts_role(const char *name, double *thsc, char *unit, size_t ul) {
-  if (!strcmp(name, "x") || !strncmp(name, "x_", 2)) {
+  if (!strcmp(name, "x") || !strncmp(name, "x_", 2) || !strcmp(name, "y") || !strncmp(name, "y_", 2)) {
     if (name[1] == '_') snprintf(unit, ul, "%s", name + 2);
-    return 0;
+    return name[0] == 'y';
   }
-  if (!strcmp(name, "y") || !strncmp(name, "y_", 2)) return 1;
   if (!strcmp(name, "theta_rad") || !strcmp(name, "theta_deg")) {
     *thsc = name[6] == 'r' ? 1.0 : PF_RAD_PER_DEG;
     return 2;
@@ -141,10 +141,13 @@ static int read_points(const cli_ctx *c, const char *file, path_pts *p) {
   if (pf_csv_table_read(file, &t, &err) != PF_OK) return cli_error(c, "--points: %s", err.msg);
   int col[3] = {-1, -1, -1}, st = CLI_OK;
   double thsc = 1.0;
+  char u[2][16] = {"", ""}; /* the units of x and y: one length unit for both */
   p->n = 0;
   for (int j = 0; j < t.ncol && st == CLI_OK; j++) {
-    const int r = pts_role(t.col[j], &thsc, p->unit, sizeof p->unit);
+    char unit[16] = "";
+    const int r = pts_role(t.col[j], &thsc, unit, sizeof unit);
     if (r < 0) continue;
+    if (r < 2) snprintf(u[r], sizeof u[r], "%s", unit);
     if (col[r] >= 0)
       st = cli_error(c, "%s:1:%d: column '%s' names the same coordinate as column %d ('%s')", file, j + 1,
                      t.col[j], col[r] + 1, t.col[col[r]]);
@@ -152,6 +155,11 @@ static int read_points(const cli_ctx *c, const char *file, path_pts *p) {
   }
   if (st == CLI_OK && (col[0] < 0 || col[1] < 0))
     st = cli_error(c, "%s:1: the header needs columns x and y (or x_UNIT, y_UNIT)", file);
+  /* x_mm with y_cm: the y values would be read in mm silently */
+  if (st == CLI_OK && u[0][0] && u[1][0] && strcmp(u[0], u[1]))
+    st = cli_error(c, "%s:1: column '%s' is in %s but '%s' in %s: give x and y in one length unit", file,
+                   t.col[col[1]], u[1], t.col[col[0]], u[0]);
+  if (st == CLI_OK) snprintf(p->unit, sizeof p->unit, "%s", u[0][0] ? u[0] : u[1]);
   if (st == CLI_OK && t.nrow > PF_PS_MAXPOINTS)
     st = cli_error(c, "%s:%d: more than %d points", file, t.line[PF_PS_MAXPOINTS], PF_PS_MAXPOINTS);
   for (size_t i = 0; i < t.nrow && st == CLI_OK; i++) {

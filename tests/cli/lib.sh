@@ -1,10 +1,11 @@
 # lib.sh: helpers shared by the CLI test scripts (sourced, not a test itself).
 # fail MSG...            record a failure
 # expect CODE SUB -- CMD run CMD; its exit code must be CODE and stderr contain SUB
-# sigint_long PID GLOB WHAT  once GLOB exists (the run has staged its outputs; ~10 s at
-#                        most), SIGINT to the background job PID, which must end within 15 s
-#                        (else killed, a failure), exit 130 and say "interrupted by SIGINT"
-#                        on err.txt (its stderr); sets rc to its exit code
+# sigint_long PID GLOB WHAT [S]  once GLOB exists (the run has staged its outputs; ~10 s
+#                        at most), SIGINT to the background job PID, which must end within S
+#                        seconds (default 15; else killed, a failure), exit 130 and say
+#                        "interrupted by SIGINT" on err.txt (its stderr); sets rc to its exit
+#                        code and stop_s to the seconds from the signal to the end
 # no_temps WHAT          no pamfinger temp file (NAME.tmp. and six random characters, mkstemp's template) anywhere below .
 fails=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
@@ -41,14 +42,16 @@ no_temps() {
   [ -z "$t" ] || fail "temp files left after $1: $t"
 }
 sigint_long() {
-  local pid=$1 glob=$2 what=$3
+  local pid=$1 glob=$2 what=$3 lim=${4:-15} t0
   for _ in $(seq 100); do compgen -G "$glob" >/dev/null && break; sleep 0.1; done
   compgen -G "$glob" >/dev/null || fail "$what never staged its output ($glob)"
   sleep 0.5
   kill -s INT "$pid"
-  for _ in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  t0=$(date +%s.%N)
+  for _ in $(seq $((lim * 10))); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  stop_s=$(echo "$(date +%s.%N) - $t0" | bc)
   if kill -0 "$pid" 2>/dev/null; then
-    fail "$what still running 15 s after SIGINT (no cancellation point)"
+    fail "$what still running $lim s after SIGINT (no cancellation point)"
     kill -s KILL "$pid"
   fi
   wait "$pid"

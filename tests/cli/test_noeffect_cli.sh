@@ -10,7 +10,8 @@
 # synthesize evaluate with the synthesis options (--out, --input-out: no file was written,
 # --seed, --popsize, --generations, --bound) and --pip-ratio/--mcp-range without
 # --objective path, --quiet with --verbose (quiet won), an empty option value (--sigma ""
-# fitted with the default noise levels). Two --set of one parameter (also by its short name) are refused like a
+# fitted with the default noise levels), --max-runs/--max-time with --force, a y_UNIT column
+# in another unit than x_UNIT (read in x's unit). Two --set of one parameter (also by its short name) are refused like a
 # duplicate key in a parameter file (the first was overridden silently); blanks around
 # the key and the value of --set are trimmed as the parameter file's reader does, so one
 # text gives one value in both. The same options in the modes that read them still work.
@@ -73,6 +74,16 @@ expect 2 "--sigma: empty value" -- "$PF" design --out d.csv --sigma ""
 expect 2 "--columns: empty value" -- "$PF" simulate --input in.csv --output q.csv --columns ""
 expect 2 "--set: empty value" -- "$PF" params --set ""
 [ -e f.ini ] || [ -e d.csv ] || [ -e q.csv ] && fail "an empty option value wrote output"
+
+# --force lifts the limits that --max-runs/--max-time set; a y column in another unit than
+# x (x_mm, y_cm) was read in x's unit
+expect 2 "--max-time has no effect with --force (which lifts both limits)" -- "${S[@]}" --force --max-time 5
+printf 'x_mm,y_cm\n0,0\n1,1\n2,0.5\n3,2\n' >mixed.csv
+expect 1 "mixed.csv:1: column 'y_cm' is in cm but 'x_mm' in mm: give x and y in one length unit" -- \
+  "$PF" synthesize path --points mixed.csv --summary zz.csv
+printf 'x,y_mm\n0,0\n1,1\n2,0.5\n3,2\n' >yunit.csv
+expect 0 "" -- "$PF" synthesize path --points yunit.csv --summary yu.csv --starts 1 --maxeval 200 -q
+grep -q "^r1,.*,mm$" yu.csv || fail "the unit of y_mm is not the output's: $(head -3 yu.csv)"
 
 # --set: one value per parameter; blanks as in a parameter file
 expect 2 "--set 'muscle.E=1e6' and --set ' E = 2e6' both set muscle.E; give it once" -- \
