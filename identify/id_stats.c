@@ -339,6 +339,9 @@ typedef struct draw_ctx {
                               a difference, and a draw refined where r0 was not (or the
                               reverse) would carry the refinement's change of F, not the
                               angle error's */
+  pf_model *const *model;  /* nruns: the model at the estimate, shared by the draws
+                              (read-only); NULL where it cannot be made, with mst[k] why */
+  const int *mst;
 } draw_ctx;
 
 /* One realisation of the angle error of run k: one uniform error per stretch of constant
@@ -385,14 +388,9 @@ static int draw_task(size_t dr, int thread, void *user) {
     angle_draw_rng(d, &c->res->angle[k], rng, c->abuf[thread]);
     pf_sim *s = c->sims[thread * P->nruns + k];
     pf_sim_pin_guard(s, c->pin[k], NULL);
-    pf_params p = P->base[k];
-    if (P->coarse_rtol > 0) p.solver.rtol = p.solver.atol = P->coarse_rtol;
-    for (int j = 0; j < n && !st; j++) st = pf_param_set(&p, P->idx[j], id_to_phys(P, j, c->x[j]), NULL);
-    pf_error e2; /* keep the status: out of memory is not "a draw the model cannot simulate" */
-    pf_model *m = st ? NULL : pf_model_create(&p, &e2);
-    if (!st) st = m ? pf_sim_set_input_near(s, c->ref[k], c->abuf[thread], PF_NEAR_MAX_DA, NULL) : e2.status;
+    const pf_model *m = c->model[k];
+    st = m ? (int)pf_sim_set_input_near(s, c->ref[k], c->abuf[thread], PF_NEAR_MAX_DA, NULL) : c->mst[k];
     if (!st) st = pf_simulate(m, s, NULL);
-    pf_model_destroy(m);
     /* residuals with the perturbed input, then u = r_pert - r0 over this run's rows */
     if (!st) id_residuals_of(P, k, pf_sim_trace(s), r);
   }
@@ -429,6 +427,22 @@ static int draw_task(size_t dr, int thread, void *user) {
     }
   }
   return 0;
+}
+
+/* The draws' model of each run with an angle error (the estimate x, at coarse_rtol when
+ * set) into model[k], or NULL and the status into mst[k] (out of memory is not "a draw
+ * the model cannot simulate"). */
+static void draw_models(const id_prob *P, const double *x, const pf_id_result *res, pf_model **model, int *mst) {
+  for (int k = 0; k < P->nruns; k++) {
+    model[k] = NULL;
+    mst[k] = PF_OK;
+    if (!(res->angle[k].sigma_rad > 0)) continue;
+    pf_params p = P->base[k];
+    if (P->coarse_rtol > 0) p.solver.rtol = p.solver.atol = P->coarse_rtol;
+    for (int j = 0; j < P->n && !mst[k]; j++) mst[k] = pf_param_set(&p, P->idx[j], id_to_phys(P, j, x[j]), NULL);
+    pf_error e2;
+    if (!mst[k] && !(model[k] = pf_model_create(&p, &e2))) mst[k] = e2.status;
+  }
 }
 
 /* *out (allocated, m): the residuals at x with the simulations at coarse_rtol in the rows
@@ -470,10 +484,15 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   draw_ctx c = {P, x, J, r, res, calloc((size_t)(nthr * P->nruns), sizeof(pf_sim *)),
                 calloc((size_t)nthr, sizeof(double *)), calloc((size_t)nthr, sizeof(double *)), Ai,
                 malloc((size_t)K * (size_t)n * sizeof(double)), malloc((size_t)K * sizeof(double)),
-                NULL, as->lmax, calloc((size_t)K, sizeof(int)), L->sims, NULL};
+                NULL, as->lmax, calloc((size_t)K, sizeof(int)), L->sims, NULL, NULL, NULL};
   pf_guard_pin pin[PF_ID_MAXRUNS]; /* without a coarse tolerance r0 = r, from the Jacobian's runs */
   for (int k = 0; k < P->nruns; k++) pin[k] = L->jac_pin[k];
   c.pin = pin;
+  pf_model *model[PF_ID_MAXRUNS];
+  int mst[PF_ID_MAXRUNS];
+  draw_models(P, x, res, model, mst);
+  c.model = model;
+  c.mst = mst;
   c.acov = calloc((size_t)K * (size_t)P->nruns * ID_NCH * (size_t)(as->lmax + 1), sizeof(double));
   int st = (c.sims && c.abuf && c.rbuf && c.g && c.usq && c.acov && c.st) ? PF_OK : PF_ERR_NOMEM;
   for (int t = 0; !st && t < nthr; t++) {
@@ -490,6 +509,7 @@ static int angle_meat(const id_prob *P, const id_lane *L, const double *x, const
   if (r0c) c.r0 = r0c;
   if (!st) st = pf_parallel_for((size_t)K, nthr, draw_task, &c, NULL, NULL);
   if (!st && g_out) memcpy(g_out, c.g, (size_t)K * (size_t)n * sizeof *g_out);
+  for (int k = 0; k < P->nruns; k++) pf_model_destroy(model[k]);
   free(r0c);
   int used = 0;
   double us = 0, us2 = 0;

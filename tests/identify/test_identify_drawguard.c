@@ -24,6 +24,7 @@
 #include "id_internal.h" /* id_prob, id_lane, id_angle_draws, id_angle_draw */
 #include "pf_math.h"
 #include "../pf_test.h"
+#include "steps_truth.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -40,30 +41,8 @@
 
 static pf_run_data d;
 
-static void truth(pf_params *p, double zeta) {
-  pf_default_params(p);
-  p->object.alpha_contact = 20 * PF_PI / 180; /* the file's header comment */
-  p->muscle.E = 1.10e6;
-  p->muscle.n_i = 1.48;
-  p->valve.zeta = zeta;
-  p->valve.omega_n = 120.0;
-  p->flow.C = 4.5e-9;
-  p->flow.b = 0.33;
-}
-
-/* Simulates the truth at valve.zeta = zeta, rtol = atol = tol, on s (its input and pin as
- * set); the guard bits, -1 on failure. */
-static int sim(pf_sim *s, double zeta, double tol) {
-  pf_params p;
-  truth(&p, zeta);
-  p.solver.rtol = p.solver.atol = tol;
-  pf_error err;
-  pf_model *m = pf_model_create(&p, &err);
-  const int st = m ? pf_simulate(m, s, &err) : err.status;
-  pf_model_destroy(m);
-  if (st) fprintf(stderr, "simulation failed: %s\n", err.msg);
-  return st ? -1 : pf_sim_get_stats(s)->guard;
-}
+/* Simulates the truth at valve.zeta = zeta, rtol = atol = tol, on s (steps_sim). */
+static int sim(pf_sim *s, double zeta, double tol) { return steps_sim(s, d.n, zeta, tol, NULL); }
 
 static int refined_at(pf_sim *s, double zeta) {
   const int g = sim(s, zeta, COARSE);
@@ -92,11 +71,8 @@ typedef struct bufs {
 static int draws_at(bufs *b, double zc) {
   pf_error err;
   pf_id_run run;
-  memset(&run, 0, sizeof run);
-  run.data = &d;
-  truth(&run.params, zc);
   pf_id_spec spec;
-  CHECK(pf_id_spec_init(&spec, "E,n_i,zeta,omega_n,C,b", &run.params, &err) == PF_OK);
+  CHECK(steps_run(&d, zc, &run, &spec) == 0);
   pf_id_options o;
   pf_id_default_options(&o);
   o.input_draws = NDRAWS;
@@ -183,13 +159,8 @@ static void compare(const bufs *b, int n, double *eo, double *en) {
 }
 
 int main(void) {
-  char path[1024];
-  snprintf(path, sizeof path, "%s/datasets/synthetic/steps_noisy.csv", PF_SOURCE_DIR);
+  if (steps_read(PF_SOURCE_DIR, &d)) return 1;
   pf_error err;
-  if (pf_run_read(path, &d, &err)) {
-    fprintf(stderr, "%s\n", err.msg);
-    return 1;
-  }
   const size_t T = d.n;
   static bufs b;
   b.ref = pf_sim_create(T, &err);

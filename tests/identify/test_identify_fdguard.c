@@ -30,6 +30,7 @@
 #include "id_internal.h" /* id_prob, id_lane, id_jac_cb */
 #include "pf_math.h"
 #include "../pf_test.h"
+#include "steps_truth.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -45,31 +46,8 @@
 
 static pf_run_data d;
 
-static void truth(pf_params *p, double zeta) {
-  pf_default_params(p);
-  p->object.alpha_contact = 20 * PF_PI / 180; /* the file's header comment */
-  p->muscle.E = 1.10e6;
-  p->muscle.n_i = 1.48;
-  p->valve.zeta = zeta;
-  p->valve.omega_n = 120.0;
-  p->flow.C = 4.5e-9;
-  p->flow.b = 0.33;
-}
-
-/* Simulates the truth with valve.zeta = zeta at rtol = atol = tol (the guard as pinned on
- * s); F into F (n values) if not NULL. The guard bits, -1 on failure. */
-static int sim(pf_sim *s, double zeta, double tol, double *F) {
-  pf_params p;
-  truth(&p, zeta);
-  p.solver.rtol = p.solver.atol = tol;
-  pf_error err;
-  pf_model *m = pf_model_create(&p, &err);
-  int st = m ? pf_simulate(m, s, &err) : err.status;
-  pf_model_destroy(m);
-  if (st) fprintf(stderr, "simulation failed: %s\n", err.msg);
-  if (!st && F) memcpy(F, pf_sim_trace(s)->F_N, d.n * sizeof *F);
-  return st ? -1 : pf_sim_get_stats(s)->guard;
-}
+/* Simulates the truth with valve.zeta = zeta at rtol = atol = tol (steps_sim). */
+static int sim(pf_sim *s, double zeta, double tol, double *F) { return steps_sim(s, d.n, zeta, tol, F); }
 
 static int refined_at(pf_sim *s, double zeta) {
   const int g = sim(s, zeta, FIT_RTOL, NULL);
@@ -178,11 +156,8 @@ static void at_centre(bufs *b, double zc, int refined) {
 
   /* identify's central differences: the six default parameters at this point */
   pf_id_run run;
-  memset(&run, 0, sizeof run);
-  run.data = &d;
-  truth(&run.params, zc);
   pf_id_spec spec;
-  CHECK(pf_id_spec_init(&spec, "E,n_i,zeta,omega_n,C,b", &run.params, &err) == PF_OK);
+  CHECK(steps_run(&d, zc, &run, &spec) == 0);
   id_prob P;
   if (id_prob_init(&P, &run, 1, &spec, &o, NULL, &err) != PF_OK) {
     CHECK(0);
@@ -238,13 +213,8 @@ static void at_centre(bufs *b, double zc, int refined) {
 }
 
 int main(void) {
-  char path[1024];
-  snprintf(path, sizeof path, "%s/datasets/synthetic/steps_noisy.csv", PF_SOURCE_DIR);
+  if (steps_read(PF_SOURCE_DIR, &d)) return 1;
   pf_error err;
-  if (pf_run_read(path, &d, &err)) {
-    fprintf(stderr, "%s\n", err.msg);
-    return 1;
-  }
   const size_t T = d.n;
   bufs b = {pf_sim_create(T, &err), pf_sim_create(T, &err), malloc(T * sizeof(double)), malloc(T * sizeof(double)),
             malloc(T * sizeof(double)), malloc(T * sizeof(double)), malloc(T * sizeof(double))};
