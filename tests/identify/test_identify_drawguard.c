@@ -17,7 +17,9 @@
  *   - on the draws whose decision agrees, identify's g is bit-identical to the unpinned
  *     one made here (the same draws, the same runs);
  *   - on the others, the unpinned g is off the reference by several times identify's;
- *   - the draws are bit-identical for 1 and 2 threads.
+ *   - the draws are bit-identical for 1 and 2 threads;
+ *   - the interval probes at that centre (id_nonlin.c, also differences: cost rises from
+ *     the estimate's cost at the coarse tolerance) repeat the estimate's decision too.
  * Assumes PF_SOURCE_DIR points at the source tree (set by CMake).
  */
 #include "pf_identify.h"
@@ -91,17 +93,32 @@ static int draws_at(bufs *b, double zc) {
   for (int j = 0; j < n; j++) x[j] = id_to_x(&P, j, pf_param_get(&run.params, P.idx[j]));
   double *J = malloc((size_t)P.m * (size_t)n * sizeof *J);
   int ok = J != NULL;
+  int gprobe = -1; /* the guard bits of the last interval probe */
   for (int th = 1; ok && th <= 2; th++) {
     o.nthreads = th;
     id_lane L;
     ok = id_lane_init(&L, &P, 1, &err) == PF_OK;
     CHECK(ok && id_jac_cb(x, b->rr, J, &L) == 0);
     CHECK(ok && id_angle_draws(&P, &L, x, J, b->rr, &res, th == 1 ? b->gnew : b->gnew2) == PF_OK);
+    if (ok && th == 1) { /* the interval probes at this centre (id_nonlin.c) */
+      double Ai[PF_ID_MAXP * PF_ID_MAXP], ss = 0;
+      for (long i = 0; i < P.m; i++) ss += b->rr[i] * b->rr[i];
+      res.s2 = ss / (double)(P.m - n);
+      res.tcrit = 1.96;
+      CHECK(id_covariance(&P, &L, x, J, b->rr, &res, Ai, &err) == PF_OK && res.cov_ok);
+      CHECK(id_nonlinearity(&P, &L, x, J, Ai, &res, &err) == PF_OK);
+      int probed = 0;
+      for (int j = 0; j < n; j++) probed += isfinite(res.nonlin[j]);
+      CHECK(probed > 0);
+      gprobe = pf_sim_get_stats(L.sims[0])->guard;
+    }
     if (ok) id_lane_free(&L);
   }
   /* r0 and the draws as before: every run decides for itself */
   const int gc = sim(b->ref, zc, COARSE);
   CHECK(gc >= 0);
+  /* the last probe repeated the estimate's decision at the coarse tolerance */
+  CHECK(gprobe == (PF_GUARD_PINNED | (gc & PF_GUARD_REFINED)));
   id_residuals_of(&P, 0, pf_sim_trace(b->ref), b->r0);
   int nflip = 0;
   for (int k = 0; ok && k < NDRAWS; k++) {
