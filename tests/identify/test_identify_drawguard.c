@@ -17,13 +17,16 @@
  *   - on the draws whose decision agrees, identify's g is bit-identical to the unpinned
  *     one made here (the same draws, the same runs);
  *   - on the others, the unpinned g is off the reference by several times identify's;
- *   - the draws are bit-identical for 1 and 2 threads.
+ *   - the draws are bit-identical for 1 and 2 threads;
+ *   - the interval probes at that centre (id_nonlin.c, also differences: cost rises from
+ *     the estimate's cost at the coarse tolerance) repeat the estimate's decision too.
  * Assumes PF_SOURCE_DIR points at the source tree (set by CMake).
  */
 #include "pf_identify.h"
 #include "id_internal.h" /* id_prob, id_lane, id_angle_draws, id_angle_draw */
 #include "pf_math.h"
 #include "../pf_test.h"
+#include "steps_truth.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -40,30 +43,8 @@
 
 static pf_run_data d;
 
-static void truth(pf_params *p, double zeta) {
-  pf_default_params(p);
-  p->object.alpha_contact = 20 * PF_PI / 180; /* the file's header comment */
-  p->muscle.E = 1.10e6;
-  p->muscle.n_i = 1.48;
-  p->valve.zeta = zeta;
-  p->valve.omega_n = 120.0;
-  p->flow.C = 4.5e-9;
-  p->flow.b = 0.33;
-}
-
-/* Simulates the truth at valve.zeta = zeta, rtol = atol = tol, on s (its input and pin as
- * set); the guard bits, -1 on failure. */
-static int sim(pf_sim *s, double zeta, double tol) {
-  pf_params p;
-  truth(&p, zeta);
-  p.solver.rtol = p.solver.atol = tol;
-  pf_error err;
-  pf_model *m = pf_model_create(&p, &err);
-  const int st = m ? pf_simulate(m, s, &err) : err.status;
-  pf_model_destroy(m);
-  if (st) fprintf(stderr, "simulation failed: %s\n", err.msg);
-  return st ? -1 : pf_sim_get_stats(s)->guard;
-}
+/* Simulates the truth at valve.zeta = zeta, rtol = atol = tol, on s (steps_sim). */
+static int sim(pf_sim *s, double zeta, double tol) { return steps_sim(s, d.n, zeta, tol, NULL); }
 
 static int refined_at(pf_sim *s, double zeta) {
   const int g = sim(s, zeta, COARSE);
@@ -92,11 +73,8 @@ typedef struct bufs {
 static int draws_at(bufs *b, double zc) {
   pf_error err;
   pf_id_run run;
-  memset(&run, 0, sizeof run);
-  run.data = &d;
-  truth(&run.params, zc);
   pf_id_spec spec;
-  CHECK(pf_id_spec_init(&spec, "E,n_i,zeta,omega_n,C,b", &run.params, &err) == PF_OK);
+  CHECK(steps_run(&d, zc, &run, &spec) == 0);
   pf_id_options o;
   pf_id_default_options(&o);
   o.input_draws = NDRAWS;
@@ -115,17 +93,32 @@ static int draws_at(bufs *b, double zc) {
   for (int j = 0; j < n; j++) x[j] = id_to_x(&P, j, pf_param_get(&run.params, P.idx[j]));
   double *J = malloc((size_t)P.m * (size_t)n * sizeof *J);
   int ok = J != NULL;
+  int gprobe = -1; /* the guard bits of the last interval probe */
   for (int th = 1; ok && th <= 2; th++) {
     o.nthreads = th;
     id_lane L;
     ok = id_lane_init(&L, &P, 1, &err) == PF_OK;
     CHECK(ok && id_jac_cb(x, b->rr, J, &L) == 0);
     CHECK(ok && id_angle_draws(&P, &L, x, J, b->rr, &res, th == 1 ? b->gnew : b->gnew2) == PF_OK);
+    if (ok && th == 1) { /* the interval probes at this centre (id_nonlin.c) */
+      double Ai[PF_ID_MAXP * PF_ID_MAXP], ss = 0;
+      for (long i = 0; i < P.m; i++) ss += b->rr[i] * b->rr[i];
+      res.s2 = ss / (double)(P.m - n);
+      res.tcrit = 1.96;
+      CHECK(id_covariance(&P, &L, x, J, b->rr, &res, Ai, &err) == PF_OK && res.cov_ok);
+      CHECK(id_nonlinearity(&P, &L, x, J, Ai, &res, &err) == PF_OK);
+      int probed = 0;
+      for (int j = 0; j < n; j++) probed += isfinite(res.nonlin[j]);
+      CHECK(probed > 0);
+      gprobe = pf_sim_get_stats(L.sims[0])->guard;
+    }
     if (ok) id_lane_free(&L);
   }
   /* r0 and the draws as before: every run decides for itself */
   const int gc = sim(b->ref, zc, COARSE);
   CHECK(gc >= 0);
+  /* the last probe repeated the estimate's decision at the coarse tolerance */
+  CHECK(gprobe == (PF_GUARD_PINNED | (gc & PF_GUARD_REFINED)));
   id_residuals_of(&P, 0, pf_sim_trace(b->ref), b->r0);
   int nflip = 0;
   for (int k = 0; ok && k < NDRAWS; k++) {
@@ -183,13 +176,8 @@ static void compare(const bufs *b, int n, double *eo, double *en) {
 }
 
 int main(void) {
-  char path[1024];
-  snprintf(path, sizeof path, "%s/datasets/synthetic/steps_noisy.csv", PF_SOURCE_DIR);
+  if (steps_read(PF_SOURCE_DIR, &d)) return 1;
   pf_error err;
-  if (pf_run_read(path, &d, &err)) {
-    fprintf(stderr, "%s\n", err.msg);
-    return 1;
-  }
   const size_t T = d.n;
   static bufs b;
   b.ref = pf_sim_create(T, &err);
