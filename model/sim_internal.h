@@ -368,10 +368,6 @@ double pf__slide_vref(const ctx *c);
 /* One simulation at m's tolerances, without the accuracy guard (simulate.c; pf_simulate
  * in guard.c is this plus the guard). */
 pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err);
-/* Tests: on = 1 makes pf__sim_run take the baseline (SSE2) instance of its hot path even
- * on a CPU with AVX (simulate.c, PF_SIM_AVX), 0 the default; process-wide, set it only
- * while no simulation runs. Returns 1 if runs now take the AVX instance. */
-int pf__sim_set_baseline_isa(int on);
 
 /* pf__plant, pf__rhs, pf__plant_sample: the right-hand side and the outputs at a sample,
  * inline in plant_rhs.h (included by simulate.c). */

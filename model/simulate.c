@@ -1245,52 +1245,19 @@ static int rk_stages_any(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
-/* The hot path (pf__sim_run, the 3(2) stages below) is compiled twice on x86-64: for the
- * baseline instruction set (SSE2) and for CPUs with AVX, chosen at run time
- * (pf__sim_run). AVX has no fused multiply-add, so both compile the same IEEE operations
- * in the same order and give the same numbers bit for bit (tests/model/test_simulate.c
- * compares them); AVX's three-operand forms only save the register copies that SSE2's
- * two-operand arithmetic needs (about 13 % of the instructions of a run). */
-#if defined(__x86_64__) && defined(__GNUC__)
-#define PF_SIM_AVX 1
-#define PF_TARGET_AVX __attribute__((target("avx")))
-#else
-#define PF_SIM_AVX 0
-#define PF_TARGET_AVX
-#endif
-
-/* One instance of the 3(2) stages without sensitivities per value of rhs_flags (and per
- * instruction set, PF_SIM_AVX), and one with them (eval takes the full right-hand side
- * pf__plant then, whatever fl). */
+/* One instance of the 3(2) stages without sensitivities per value of rhs_flags, and one
+ * with them (eval takes the full right-hand side pf__plant then, whatever fl). */
 #define PF_BS32_INSTANCE(fl) \
   static __attribute__((noinline)) int bs32_stages_##fl(ctx *c, rk_run *R) { return bs32_stages(c, R, fl, 0); }
-#define PF_BS32_INSTANCE_AVX(fl)                                                  \
-  static __attribute__((noinline)) PF_TARGET_AVX int bs32_stages_##fl##_avx(ctx *c, rk_run *R) { \
-    return bs32_stages(c, R, fl, 0);                                              \
-  }
 PF_BS32_INSTANCE(0)
 PF_BS32_INSTANCE(1)
 PF_BS32_INSTANCE(2)
-#if PF_SIM_AVX
-PF_BS32_INSTANCE_AVX(0)
-PF_BS32_INSTANCE_AVX(1)
-PF_BS32_INSTANCE_AVX(2)
-#endif
 _Static_assert(RF_VREF == 1 && RF_PID == 2, "the instances above are rhs_flags' values");
 static int bs32_stages_sens(ctx *c, rk_run *R) { return bs32_stages(c, R, c->s->rhs_fl, 1); }
 
 /* The 3(2) stages without sensitivities for the run's rhs_flags (RF_VREF excludes
- * RF_PID: 3 does not occur); avx: a constant, the AVX instances (PF_SIM_AVX). */
-static inline __attribute__((always_inline)) int bs32_stages_hot(ctx *c, rk_run *R, const int avx) {
-#if PF_SIM_AVX
-  if (avx) switch (c->s->rhs_fl) {
-    case 0: return bs32_stages_0_avx(c, R);
-    case RF_VREF: return bs32_stages_1_avx(c, R);
-    default: return bs32_stages_2_avx(c, R);
-    }
-#else
-  (void)avx;
-#endif
+ * RF_PID: 3 does not occur). */
+static inline int bs32_stages_hot(ctx *c, rk_run *R) {
   switch (c->s->rhs_fl) {
   case 0: return bs32_stages_0(c, R);
   case RF_VREF: return bs32_stages_1(c, R);
@@ -1300,7 +1267,7 @@ static inline __attribute__((always_inline)) int bs32_stages_hot(ctx *c, rk_run 
 
 /* rk_stages_any outside the sliding mode, with the 3(2) pair written out. */
 static int rk_stages(ctx *c, rk_run *R) {
-  return R->tb != &BS32 ? rk_stages_any(c, R) : R->nS ? bs32_stages_sens(c, R) : bs32_stages_hot(c, R, 0);
+  return R->tb != &BS32 ? rk_stages_any(c, R) : R->nS ? bs32_stages_sens(c, R) : bs32_stages_hot(c, R);
 }
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its
@@ -1472,13 +1439,11 @@ void pf__sim_set_slide_hook(pf_sim *s, pf__slide_fn fn, void *user) {
 /* The step loop of pf_simulate from the initial state in R to the last sample. ai: the
  * anti-windup switch exists (closed loop with an integral term), so that the command
  * may slide along a valve limit; hot: Bogacki-Shampine without sensitivities (the
- * common case); avx: the hot path calls the stages' AVX instances (PF_SIM_AVX); constants
- * at each call, so that each loop carries only what it uses (without ai no trace of the
- * sliding mode). */
+ * common case); constants at each call, so that each loop carries only what it uses
+ * (without ai no trace of the sliding mode). */
 static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, const double *atol,
                                                            const double *off, const double *cap,
-                                                           const int ai, const int hot, const int avx,
-                                                           pf_error *err) {
+                                                           const int ai, const int hot, pf_error *err) {
   pf_sim *s = c->s;
   const pf_params *p = &c->m->p;
   const double rtol = p->solver.rtol;
@@ -1519,7 +1484,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
                        "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
                        R->t, R->h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R->t, NULL)),
                        R->y[2] - p->environment.p_atm);
-    if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages_hot(c, R, avx) : rk_stages(c, R)) != PF_OK) {
+    if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages_hot(c, R) : rk_stages(c, R)) != PF_OK) {
       /* A stage left the model's domain: a shorter step may stay inside; if the failure
        * persists down to hmin the error is reported with its time and quantity. */
       if (R->h <= 4 * hmin_at(R->t)) return fail_msg(c, err);
@@ -1573,9 +1538,10 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
   return PF_OK;
 }
 
-/* pf__sim_run for one instruction set (avx: a constant, PF_SIM_AVX). */
-static inline __attribute__((always_inline)) pf_status sim_run(const pf_model *m, pf_sim *s, pf_error *err,
-                                                               const int avx) {
+/* One run at m's tolerances (pf_simulate, model/guard.c, adds the accuracy guard). */
+pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
+  if (!m || !s) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: NULL argument");
+  if (s->n < 2) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: no input set");
   const pf_params *p = &m->p;
   int st = sim_prepare(m, s, err);
   if (st != PF_OK) return st;
@@ -1590,8 +1556,8 @@ static inline __attribute__((always_inline)) pf_status sim_run(const pf_model *m
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
   const int hot = R.tb == &BS32 && R.nS == 0;
-  st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, avx, err) : integrate(&c, &R, atol, off, cap, 0, 1, avx, err))
-           : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, 0, err));
+  st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
+           : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err));
   s->st.rhs_evals = c.nrhs; /* also of a failed run: the accuracy guard counts its reruns' cost */
   if (st != PF_OK) return st;
   outputs(&c);
@@ -1599,38 +1565,6 @@ static inline __attribute__((always_inline)) pf_status sim_run(const pf_model *m
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
   return PF_OK;
-}
-
-static __attribute__((noinline)) pf_status sim_run_base(const pf_model *m, pf_sim *s, pf_error *err) {
-  return sim_run(m, s, err, 0);
-}
-#if PF_SIM_AVX
-static __attribute__((noinline)) PF_TARGET_AVX pf_status sim_run_avx(const pf_model *m, pf_sim *s,
-                                                                      pf_error *err) {
-  return sim_run(m, s, err, 1);
-}
-#endif
-
-static int isa_baseline; /* pf__sim_set_baseline_isa (tests) */
-
-/* One run at m's tolerances (pf_simulate, model/guard.c, adds the accuracy guard), with
- * the AVX instance of the hot path where the CPU has AVX. */
-pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
-  if (!m || !s) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: NULL argument");
-  if (s->n < 2) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: no input set");
-#if PF_SIM_AVX
-  if (!isa_baseline && __builtin_cpu_supports("avx")) return sim_run_avx(m, s, err);
-#endif
-  return sim_run_base(m, s, err);
-}
-
-int pf__sim_set_baseline_isa(int on) {
-  isa_baseline = on != 0;
-#if PF_SIM_AVX
-  return !isa_baseline && __builtin_cpu_supports("avx");
-#else
-  return 0;
-#endif
 }
 
 /* ---------------------------------------------------------------- for tests */

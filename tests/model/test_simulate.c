@@ -232,10 +232,6 @@ static void test_volume_change_and_tendon(const pf_params *base) {
  * Adds the branch counts (slack, contact, below V_min, above V_max, held) into cnt and
  * returns the number of samples with an output that differs. The cases cover each
  * specialisation of the outputs (rhs_flags: P, PI(D), replay). */
-static long isa_bad; /* outputs_match's runs: differences between the instruction sets */
-static long isa_match(const pf_model *m, const pf_sim *s, size_t n, const double *a1, const double *vref,
-                      int np, const int *idx);
-
 static long outputs_match(const pf_params *p, size_t n, const double *a1, const double *vref, long cnt[5]) {
   pf_error err;
   pf_model *m = pf_model_create(p, &err);
@@ -244,7 +240,6 @@ static long outputs_match(const pf_params *p, size_t n, const double *a1, const 
   /* one run, without the accuracy guard: a check run of the guard (docs/model.md section
    * 9) leaves its own state at the samples, the first run's trace */
   CHECK(pf__sim_run(m, s, &err) == PF_OK);
-  isa_bad += isa_match(m, s, n, a1, vref, 0, NULL);
   const pf_trace *tr = pf_sim_trace(s);
   ctx c = {m, s, isnan(p->object.alpha_contact) ? a1[0] : p->object.alpha_contact, 0, 0, 0, 0, 0, 0};
   long bad = 0;
@@ -267,38 +262,6 @@ static long outputs_match(const pf_params *p, size_t n, const double *a1, const 
   }
   pf_sim_destroy(s);
   pf_model_destroy(m);
-  return bad;
-}
-
-/* The baseline (SSE2) and the AVX instance of pf__sim_run's hot path (simulate.c,
- * PF_SIM_AVX) on the run in s: every trace column, the stored state and the counts bit
- * for bit. Returns the number of differences (0 also where the CPU has no AVX: then both
- * runs take the baseline). */
-static long isa_match(const pf_model *m, const pf_sim *s, size_t n, const double *a1, const double *vref,
-                      int np, const int *idx) {
-  pf_error err;
-  pf_sim *b = pf_sim_create(n, &err);
-  CHECK(b && pf_sim_set_input(b, n, T, a1, vref, &err) == PF_OK);
-  if (np) CHECK(pf_sim_set_sensitivities(b, np, idx, &err) == PF_OK);
-  pf__sim_set_baseline_isa(1);
-  CHECK(pf__sim_run(m, b, &err) == PF_OK);
-  pf__sim_set_baseline_isa(0);
-  const pf_trace *ta = pf_sim_trace(s), *tb = pf_sim_trace(b);
-  long bad = 0;
-  for (int c = 0; c < pf_trace_ncols(); c++)
-    bad += memcmp(pf_trace_col(ta, c), pf_trace_col(tb, c), n * sizeof(double)) != 0;
-  bad += memcmp(s->ys.Pmu, b->ys.Pmu, n * sizeof(double)) != 0;
-  bad += memcmp(s->ys.zI, b->ys.zI, n * sizeof(double)) != 0;
-  bad += memcmp(s->ys.zD, b->ys.zD, n * sizeof(double)) != 0;
-  for (int o = 0; o < 3; o++)
-    for (int j = 0; j < np; j++) {
-      const double *x = pf_sim_sensitivity(s, o, j), *y = pf_sim_sensitivity(b, o, j);
-      bad += !x || !y || memcmp(x, y, n * sizeof(double)) != 0;
-    }
-  const pf_sim_stats *sa = pf_sim_get_stats(s), *sb = pf_sim_get_stats(b);
-  bad += sa->rhs_evals != sb->rhs_evals || sa->steps != sb->steps || sa->rejected != sb->rejected ||
-         sa->kinks != sb->kinks || sa->slides != sb->slides;
-  pf_sim_destroy(b);
   return bad;
 }
 
@@ -327,30 +290,6 @@ static void test_outputs(const pf_params *base) {
          "V_min, %ld above V_max, %ld held while sliding\n", bad, cnt[0], cnt[1], cnt[2], cnt[3], cnt[4]);
   CHECK(bad == 0);
   for (int i = 0; i < 5; i++) CHECK(cnt[i] > 0);
-  /* the paths off the hot one, in the same functions: Dormand-Prince, sensitivities (with
-   * the accuracy guard's reruns through pf_simulate), the a1 path with the volume change,
-   * a linear interpolant */
-  pf_error err;
-  const int idx[2] = {pf_param_index("controller.Kp"), pf_param_index("muscle.E")};
-  for (int k = 0; k < 4; k++) {
-    q = *base;
-    if (k == 0) q.solver.method = PF_METHOD_DP54;
-    if (k == 2) q.muscle.volume_change = 1;
-    if (k == 3) q.input.interp = PF_INTERP_LINEAR;
-    pf_model *m = pf_model_create(&q, &err);
-    pf_sim *s = pf_sim_create(N, &err);
-    CHECK(m && s && pf_sim_set_input(s, N, T, k % 2 ? A_FREE : A_STEPS, NULL, &err) == PF_OK);
-    if (k == 1) CHECK(pf_sim_set_sensitivities(s, 2, idx, &err) == PF_OK);
-    CHECK(pf__sim_run(m, s, &err) == PF_OK);
-    isa_bad += isa_match(m, s, N, k % 2 ? A_FREE : A_STEPS, NULL, k == 1 ? 2 : 0, idx);
-    pf_sim_destroy(s);
-    pf_model_destroy(m);
-  }
-  const int avx = pf__sim_set_baseline_isa(0);
-  printf("those runs and four more (Dormand-Prince, sensitivities, volume change, linear input) on "
-         "the baseline (SSE2) instruction set against %s: %ld differences\n",
-         avx ? "AVX" : "the baseline again (this CPU has no AVX)", isa_bad);
-  CHECK(isa_bad == 0);
 }
 
 /* thread safety: two threads on one model give bit-identical traces */
