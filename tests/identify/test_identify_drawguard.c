@@ -5,7 +5,7 @@
  * Each draw simulates the run with a perturbed recorded angle at the coarse tolerance
  * (1e-6) and takes u = r(draw) - r0, r0 the residuals of the recorded angles at the same
  * tolerance; J^T u (g) enters the covariance. On the synthetic steps run (true parameters)
- * the guard's check at 1e-6 decides to refine near valve.zeta = 1.02, and a draw there can
+ * the guard's check at 1e-6 decides to refine near valve.zeta = 1.13, and a draw there can
  * be refined where r0 is not (or the reverse): its u then carries the refinement's change
  * of F (the unrefined run's whole error) instead of a difference of two runs at the same
  * tolerance, whose errors largely cancel. The draws repeat r0's decision
@@ -93,7 +93,7 @@ static int draws_at(bufs *b, double zc) {
   for (int j = 0; j < n; j++) x[j] = id_to_x(&P, j, pf_param_get(&run.params, P.idx[j]));
   double *J = malloc((size_t)P.m * (size_t)n * sizeof *J);
   int ok = J != NULL;
-  int gprobe = -1; /* the guard bits of the last interval probe */
+  pf_sim_stats sprobe = {0}; /* the statistics of the last interval probe */
   for (int th = 1; ok && th <= 2; th++) {
     o.nthreads = th;
     id_lane L;
@@ -110,23 +110,23 @@ static int draws_at(bufs *b, double zc) {
       int probed = 0;
       for (int j = 0; j < n; j++) probed += isfinite(res.nonlin[j]);
       CHECK(probed > 0);
-      gprobe = pf_sim_get_stats(L.sims[0])->guard;
+      sprobe = *pf_sim_get_stats(L.sims[0]);
     }
     if (ok) id_lane_free(&L);
   }
   /* r0 and the draws as before: every run decides for itself */
   const int gc = sim(b->ref, zc, COARSE);
   CHECK(gc >= 0);
+  const pf_guard_pin pc = pf_guard_decision(pf_sim_get_stats(b->ref));
   /* the last probe repeated the estimate's decision at the coarse tolerance */
-  CHECK(gprobe == (PF_GUARD_PINNED | (gc & PF_GUARD_REFINED)));
+  CHECK((sprobe.guard & PF_GUARD_PINNED) && pf_guard_decision(&sprobe) == pc);
   id_residuals_of(&P, 0, pf_sim_trace(b->ref), b->r0);
   int nflip = 0;
   for (int k = 0; ok && k < NDRAWS; k++) {
     CHECK(id_angle_draw(&P, &res, (size_t)k, 0, b->a) == PF_OK);
     CHECK(pf_sim_set_input_near(b->s, b->ref, b->a, PF_NEAR_MAX_DA, &err) == PF_OK);
-    const int g = sim(b->s, zc, COARSE);
-    CHECK(g >= 0);
-    b->flip[k] = ((g & PF_GUARD_REFINED) != 0) != ((gc & PF_GUARD_REFINED) != 0);
+    CHECK(sim(b->s, zc, COARSE) >= 0);
+    b->flip[k] = pf_guard_decision(pf_sim_get_stats(b->s)) != pc;
     nflip += b->flip[k];
     scores(&P, J, b->s, b->r0, b->u, b->gold + k * n);
   }
@@ -190,7 +190,7 @@ int main(void) {
   CHECK(pf_sim_set_input(b.ref, T, d.time_s, d.alpha1_rad, NULL, &err) == PF_OK);
 
   /* the switching point of the decision at the coarse tolerance, to a relative 1e-5 */
-  double lo = 0.95, hi = 1.1;
+  double lo = 0.95, hi = 1.25;
   const int bracket = refined_at(b.ref, lo) && !refined_at(b.ref, hi);
   CHECK(bracket);
   while (bracket && hi / lo - 1 > 1e-5) {
