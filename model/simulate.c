@@ -549,7 +549,7 @@ void pf_sim_destroy(pf_sim *s) {
   sens_free(s);
   free(s->t); free(s->a1); free(s->vref); free(s->ca); free(s->cb); free(s->cc); free(s->turn);
   free(s->geo); free(s->samp_buf); free(s->tseg); free(s->tseg_ok); free(s->tkin); free(s->tnode); free(s->buf);
-  free(s->ys.Pmu); free(s->held); free(s->guard_F);
+  free(s->ys.Pmu); free(s->held); free(s->guard_F); free(s->guard_held);
   free(s);
 }
 
@@ -646,7 +646,7 @@ static void geo_segments(pf_sim *s) {
     pf_geo *g = &s->geo[i];
     const double da = s->a1[i + 1] - s->a1[i];
     g->inv_da = 0.0;
-    g->herm = da == 0.0 ? 2 : (fabs(da) <= PF_HERMITE_MAX_DA && g->dstate == 1 && g[1].dstate == 1);
+    g->herm = da == 0.0 ? 2 : (fabs(da) <= PF_HERMITE_MAX_DA && g->dstate == 1 && g[1].dstate == 1 && !g->hfail);
     if (g->herm == 1) {
       g->inv_da = 1.0 / da;
       const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
@@ -660,6 +660,35 @@ static void geo_segments(pf_sim *s) {
     }
   }
   s->geo[s->n - 1].herm = 0;
+}
+
+/* Whether each segment's cubic Hermite in a1 (geo_segments) would miss the closed form at
+ * its midpoint by more than PF_HERMITE_REL of a quantity's largest magnitude over the
+ * input (sim_internal.h): pf_geo.hfail, so that the segment takes the closed form. Only
+ * segments wider than PF_HERMITE_CHECK_DA that could keep a Hermite are evaluated. */
+static void hermite_check(const pf_model *m, pf_sim *s) {
+  double mx[3] = {0.0, 0.0, 0.0};
+  for (size_t i = 0; i < s->n; i++) {
+    const pf_geo *g = &s->geo[i];
+    const double v[3] = {g->kF, g->kW1, g->l5};
+    for (int q = 0; q < 3; q++) mx[q] = fmax(mx[q], fabs(v[q]));
+  }
+  const double tol[3] = {PF_HERMITE_REL_KF * mx[0], PF_HERMITE_REL_KW1 * mx[1], PF_HERMITE_REL_L5 * mx[2]};
+  for (size_t i = 0; i < s->n; i++) {
+    pf_geo *g = &s->geo[i];
+    g->hfail = 0;
+    if (i + 1 == s->n) break;
+    const double da = s->a1[i + 1] - s->a1[i];
+    if (!(fabs(da) > PF_HERMITE_CHECK_DA && fabs(da) <= PF_HERMITE_MAX_DA && g->dstate == 1 && g[1].dstate == 1))
+      continue;
+    pf_kin k;
+    if (pf__kin(m, s->a1[i] + 0.5 * da, &k, NULL) != PF_OK) { g->hfail = 1; continue; }
+    const double v0[3] = {g->kF, g->kW1, g->l5}, v1[3] = {g[1].kF, g[1].kW1, g[1].l5};
+    const double d0[3] = {g->dkF, g->dkW1, g->dl5}, d1[3] = {g[1].dkF, g[1].dkW1, g[1].dl5};
+    const double ex[3] = {k.kF, k.kW1, k.l5};
+    for (int q = 0; q < 3; q++) /* the Hermite at th = 1/2: the mean and da (v0' - v1') / 8 */
+      if (!(fabs(0.5 * (v0[q] + v1[q]) + 0.125 * da * (d0[q] - d1[q]) - ex[q]) <= tol[q])) g->hfail = 1;
+  }
 }
 
 /* The cache (pf_geo) depends on the input and on pf_params.linkage, compared whole and
@@ -699,6 +728,7 @@ static int fill_geo(const pf_model *m, pf_sim *s, pf_error *err) {
       g->dth1 = dk.theta1; g->dth2 = dk.theta2; g->dbeta = dk.beta;
     }
   }
+  hermite_check(m, s);
   memcpy(&s->geo_key, &p->linkage, sizeof s->geo_key);
   geo_segments(s);
   s->geo_valid = 1;
@@ -1215,19 +1245,52 @@ static int rk_stages_any(ctx *c, rk_run *R) {
   return PF_OK;
 }
 
-/* One instance of the 3(2) stages without sensitivities per value of rhs_flags, and one
- * with them (eval takes the full right-hand side pf__plant then, whatever fl). */
+/* The hot path (pf__sim_run, the 3(2) stages below) is compiled twice on x86-64: for the
+ * baseline instruction set (SSE2) and for CPUs with AVX, chosen at run time
+ * (pf__sim_run). AVX has no fused multiply-add, so both compile the same IEEE operations
+ * in the same order and give the same numbers bit for bit (tests/model/test_simulate.c
+ * compares them); AVX's three-operand forms only save the register copies that SSE2's
+ * two-operand arithmetic needs (about 13 % of the instructions of a run). */
+#if defined(__x86_64__) && defined(__GNUC__)
+#define PF_SIM_AVX 1
+#define PF_TARGET_AVX __attribute__((target("avx")))
+#else
+#define PF_SIM_AVX 0
+#define PF_TARGET_AVX
+#endif
+
+/* One instance of the 3(2) stages without sensitivities per value of rhs_flags (and per
+ * instruction set, PF_SIM_AVX), and one with them (eval takes the full right-hand side
+ * pf__plant then, whatever fl). */
 #define PF_BS32_INSTANCE(fl) \
   static __attribute__((noinline)) int bs32_stages_##fl(ctx *c, rk_run *R) { return bs32_stages(c, R, fl, 0); }
+#define PF_BS32_INSTANCE_AVX(fl)                                                  \
+  static __attribute__((noinline)) PF_TARGET_AVX int bs32_stages_##fl##_avx(ctx *c, rk_run *R) { \
+    return bs32_stages(c, R, fl, 0);                                              \
+  }
 PF_BS32_INSTANCE(0)
 PF_BS32_INSTANCE(1)
 PF_BS32_INSTANCE(2)
+#if PF_SIM_AVX
+PF_BS32_INSTANCE_AVX(0)
+PF_BS32_INSTANCE_AVX(1)
+PF_BS32_INSTANCE_AVX(2)
+#endif
 _Static_assert(RF_VREF == 1 && RF_PID == 2, "the instances above are rhs_flags' values");
 static int bs32_stages_sens(ctx *c, rk_run *R) { return bs32_stages(c, R, c->s->rhs_fl, 1); }
 
 /* The 3(2) stages without sensitivities for the run's rhs_flags (RF_VREF excludes
- * RF_PID: 3 does not occur). */
-static inline int bs32_stages_hot(ctx *c, rk_run *R) {
+ * RF_PID: 3 does not occur); avx: a constant, the AVX instances (PF_SIM_AVX). */
+static inline __attribute__((always_inline)) int bs32_stages_hot(ctx *c, rk_run *R, const int avx) {
+#if PF_SIM_AVX
+  if (avx) switch (c->s->rhs_fl) {
+    case 0: return bs32_stages_0_avx(c, R);
+    case RF_VREF: return bs32_stages_1_avx(c, R);
+    default: return bs32_stages_2_avx(c, R);
+    }
+#else
+  (void)avx;
+#endif
   switch (c->s->rhs_fl) {
   case 0: return bs32_stages_0(c, R);
   case RF_VREF: return bs32_stages_1(c, R);
@@ -1237,7 +1300,7 @@ static inline int bs32_stages_hot(ctx *c, rk_run *R) {
 
 /* rk_stages_any outside the sliding mode, with the 3(2) pair written out. */
 static int rk_stages(ctx *c, rk_run *R) {
-  return R->tb != &BS32 ? rk_stages_any(c, R) : R->nS ? bs32_stages_sens(c, R) : bs32_stages_hot(c, R);
+  return R->tb != &BS32 ? rk_stages_any(c, R) : R->nS ? bs32_stages_sens(c, R) : bs32_stages_hot(c, R, 0);
 }
 
 /* Weighted max norm of the embedded error estimate of the state: each component over its
@@ -1360,10 +1423,20 @@ static inline __attribute__((always_inline)) int rk_accept(ctx *c, rk_run *R, si
  * sliding starts where both sides of the switch push into it and the limit is within
  * reach (dp_tol: the valve pressure tolerance, Pa); a step that crossed the limit
  * without sliding (near = 2) makes z_I's sensitivities jump (pf__freeze_jump). A change of mode re-evaluates the
- * first stage and the switching functions at the step's end in the new mode. */
-static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int near, size_t k0,
+ * first stage and the switching functions at the step's end in the new mode.
+ * knot: the step ended exactly on input sample k1 - 1 of a linear interpolant, whose slope
+ * jumps there; h0 and h1 read da1/dt, and the step's last stage took the slope of the
+ * segment before. The decisions are made with the segment after it (the one the next step
+ * integrates): while sliding, the switching functions are evaluated again there first.
+ * Decided on the old slope, a mode that must end at the knot went on into the next step,
+ * whose secant search for the sign change cannot find a jump at its start: the exit came
+ * a fraction of a step late, an error of first order in the step (so 100 times tighter
+ * tolerances reduced it only 4-5 times) and out of the accuracy guard's sight: up to
+ * 1e-3 N on the sweep's linear-interpolant PI and PID runs. */
+static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int near, int knot, size_t k0,
                                                         size_t k1, double dp_tol, pf_error *err) {
   pf_sim *s = c->s;
+  if (knot) s->seg = k1 - 1; /* pf__seg_at keeps it at t = t[k1 - 1]: the segment after the knot */
   if (c->slide) {
     pf__slide_obs o;
     /* the samples this step stored: the command was held at the limit (outputs() would
@@ -1371,6 +1444,7 @@ static __attribute__((noinline, cold)) int slide_update(ctx *c, rk_run *R, int n
     for (size_t k = k0; k < k1; k++) s->held[k] = (signed char)c->slide;
     s->held_dirty = 1;
     if (pf__slide_project(c, R->t, R->y, R->nS ? R->S : NULL, &o) != PF_OK) return fail_msg(c, err);
+    if (knot && eval_mode(c, R->t, R->y, R->K[0], R->S, R->KS, R->g0) != PF_OK) return fail_msg(c, err);
     s->st.slide_s += R->h;
     const double h0 = R->g0[2], h1 = R->g0[3];
     o.lambda = h0 / (h0 + h1);
@@ -1398,11 +1472,13 @@ void pf__sim_set_slide_hook(pf_sim *s, pf__slide_fn fn, void *user) {
 /* The step loop of pf_simulate from the initial state in R to the last sample. ai: the
  * anti-windup switch exists (closed loop with an integral term), so that the command
  * may slide along a valve limit; hot: Bogacki-Shampine without sensitivities (the
- * common case); constants at each call, so that each loop carries only what it uses
- * (without ai no trace of the sliding mode). */
+ * common case); avx: the hot path calls the stages' AVX instances (PF_SIM_AVX); constants
+ * at each call, so that each loop carries only what it uses (without ai no trace of the
+ * sliding mode). */
 static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, const double *atol,
                                                            const double *off, const double *cap,
-                                                           const int ai, const int hot, pf_error *err) {
+                                                           const int ai, const int hot, const int avx,
+                                                           pf_error *err) {
   pf_sim *s = c->s;
   const pf_params *p = &c->m->p;
   const double rtol = p->solver.rtol;
@@ -1443,7 +1519,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
                        "p_mu = %.1f Pa: the dynamics are too stiff or discontinuous here",
                        R->t, R->h, PF_RAD2DEG(pf__input_a1(s, p->input.interp, R->t, NULL)),
                        R->y[2] - p->environment.p_atm);
-    if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages_hot(c, R) : rk_stages(c, R)) != PF_OK) {
+    if ((ai && c->slide ? rk_stages_any(c, R) : hot ? bs32_stages_hot(c, R, avx) : rk_stages(c, R)) != PF_OK) {
       /* A stage left the model's domain: a shorter step may stay inside; if the failure
        * persists down to hmin the error is reported with its time and quantity. */
       if (R->h <= 4 * hmin_at(R->t)) return fail_msg(c, err);
@@ -1473,7 +1549,7 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
       if ((st = rk_accept(c, R, &next, hot, err)) != PF_OK) return st;
       if (h_knot > 0.0 && next < s->n) R->t = s->t[next - 1]; /* exactly on the sample */
       if (ai && (c->slide || near) && next < s->n &&
-          (st = slide_update(c, R, near, k0, next, atol[0], err)) != PF_OK)
+          (st = slide_update(c, R, near, knots && h_knot > 0.0, k0, next, atol[0], err)) != PF_OK)
         return st;
       s->st.steps++;
       if (s->cancel && s->cancel(R->t, s->cancel_user))
@@ -1497,10 +1573,9 @@ static inline __attribute__((always_inline)) int integrate(ctx *c, rk_run *R, co
   return PF_OK;
 }
 
-/* One run at m's tolerances (pf_simulate, model/guard.c, adds the accuracy guard). */
-pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
-  if (!m || !s) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: NULL argument");
-  if (s->n < 2) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: no input set");
+/* pf__sim_run for one instruction set (avx: a constant, PF_SIM_AVX). */
+static inline __attribute__((always_inline)) pf_status sim_run(const pf_model *m, pf_sim *s, pf_error *err,
+                                                               const int avx) {
   const pf_params *p = &m->p;
   int st = sim_prepare(m, s, err);
   if (st != PF_OK) return st;
@@ -1515,8 +1590,8 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   if ((st = sim_init(&c, &R, err)) != PF_OK) return st;
   const int ai = !s->has_vref && p->controller.Ki > 0.0;
   const int hot = R.tb == &BS32 && R.nS == 0;
-  st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, err) : integrate(&c, &R, atol, off, cap, 0, 1, err))
-           : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, err));
+  st = hot ? (ai ? integrate(&c, &R, atol, off, cap, 1, 1, avx, err) : integrate(&c, &R, atol, off, cap, 0, 1, avx, err))
+           : (ai ? integrate(&c, &R, atol, off, cap, 1, 0, 0, err) : integrate(&c, &R, atol, off, cap, 0, 0, 0, err));
   s->st.rhs_evals = c.nrhs; /* also of a failed run: the accuracy guard counts its reruns' cost */
   if (st != PF_OK) return st;
   outputs(&c);
@@ -1524,6 +1599,38 @@ pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
   s->tr.n = s->n;
   s->sens_valid = s->np > 0;
   return PF_OK;
+}
+
+static __attribute__((noinline)) pf_status sim_run_base(const pf_model *m, pf_sim *s, pf_error *err) {
+  return sim_run(m, s, err, 0);
+}
+#if PF_SIM_AVX
+static __attribute__((noinline)) PF_TARGET_AVX pf_status sim_run_avx(const pf_model *m, pf_sim *s,
+                                                                      pf_error *err) {
+  return sim_run(m, s, err, 1);
+}
+#endif
+
+static int isa_baseline; /* pf__sim_set_baseline_isa (tests) */
+
+/* One run at m's tolerances (pf_simulate, model/guard.c, adds the accuracy guard), with
+ * the AVX instance of the hot path where the CPU has AVX. */
+pf_status pf__sim_run(const pf_model *m, pf_sim *s, pf_error *err) {
+  if (!m || !s) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: NULL argument");
+  if (s->n < 2) return pf_seterr(err, PF_ERR_INVALID, "pf_simulate: no input set");
+#if PF_SIM_AVX
+  if (!isa_baseline && __builtin_cpu_supports("avx")) return sim_run_avx(m, s, err);
+#endif
+  return sim_run_base(m, s, err);
+}
+
+int pf__sim_set_baseline_isa(int on) {
+  isa_baseline = on != 0;
+#if PF_SIM_AVX
+  return !isa_baseline && __builtin_cpu_supports("avx");
+#else
+  return 0;
+#endif
 }
 
 /* ---------------------------------------------------------------- for tests */
