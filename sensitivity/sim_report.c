@@ -159,13 +159,13 @@ static void slack_note(pf_report *r, const pf_params *p, const pf_trace *tr) {
                  lo, hi);
 }
 
-/* "What to trust": the accuracy guard's verdict on the solver error in F (docs/model.md
+/* "What to distrust": the accuracy guard's verdict on the solver error in F (docs/model.md
  * section 9), a replayed command the valve clips, and how many physical parameters are
  * still the paper's defaults (the force is then the model's prediction for that device,
  * not for the user's). */
 static void trust_section(pf_report *r, const pf_params *p, const pf_param_origins *o,
                           const pf_run_data *run, const pf_sim_stats *st, int vref_replayed) {
-  pf_report_heading(r, 2, "What to trust");
+  pf_report_heading(r, 2, "What to distrust");
   const double target = PF_GUARD_TARGET_ATOL * p->solver.atol;
   if (st && (st->guard & PF_GUARD_WARN)) {
     char w[512];

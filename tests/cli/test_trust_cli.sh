@@ -18,15 +18,15 @@ D="$SRC/datasets"
 # is in the report's "What to trust" section, in the guard's words
 expect 0 "F may be off by more than 1e-04 N" -- "$PF" simulate --input "$D/paper_free_motion.csv" \
   --set valve.zeta=0.1 --set solver.max_steps=100000 --report warn
-grep -q "^## What to trust" warn/report.md || fail "no 'What to trust' section"
+grep -q "^## What to distrust" warn/report.md || fail "no What to distrust section"
 grep -qF "**Warning:** Solver accuracy: F may be off by more than 1e-04 N" warn/report.md ||
-  fail "the guard's warning is not in the report: $(sed -n '/What to trust/,/Plots/p' warn/report.md)"
+  fail "the guard's warning is not in the report: $(sed -n '/What to distrust/,/Plots/p' warn/report.md)"
 grep -qF "41 of the 43 physical parameters are the built-in defaults" warn/report.md ||
   fail "the report does not say how many parameters are defaults"
 # a well-damped default run: the guard's estimate, no warning
 expect 0 "" -- "$PF" simulate --input "$D/steps.csv" --report ok -q
 grep -q "Solver accuracy: the accuracy guard (docs/model.md section 9) predicted |F - F_converged| = [0-9.e+-]* N at these tolerances, within the target of 0.0001 N" ok/report.md ||
-  fail "no accuracy estimate in the report: $(sed -n '/What to trust/,/Plots/p' ok/report.md)"
+  fail "no accuracy estimate in the report: $(sed -n '/What to distrust/,/Plots/p' ok/report.md)"
 grep -q "Warning" ok/report.md && fail "a warning in a well-damped run's report: $(grep Warning ok/report.md)"
 grep -qF "42 of the 43 physical parameters are the built-in defaults" ok/report.md || fail "defaults not counted (steps.csv sets alpha_contact)"
 # parameters from a file are the user's: not called defaults
@@ -37,7 +37,7 @@ grep -qF "physical parameters are the built-in defaults" file/report.md &&
 printf 'time_s,alpha1_deg,vref_V\n0,30,1\n0.1,30,20\n0.2,30,2\n' >vr.csv
 expect 0 "is outside the valve's range" -- "$PF" simulate --input vr.csv --report vr
 grep -qF "1 of 3 recorded V_ref samples (first at t = 0.1 s: 20 V) lie outside the valve's range [0, 10] V" vr/report.md ||
-  fail "the clipped replay is not in the report: $(sed -n '/What to trust/,/Plots/p' vr/report.md)"
+  fail "the clipped replay is not in the report: $(sed -n '/What to distrust/,/Plots/p' vr/report.md)"
 grep -qiE "(^|[^a-z])(nan|inf)([^a-z]|$)" warn/report.md ok/report.md vr/report.md &&
   fail "NaN or Inf in a report: $(grep -iE '(^|[^a-z])(nan|inf)([^a-z]|$)' warn/report.md ok/report.md vr/report.md | head -3)"
 
