@@ -93,7 +93,7 @@ static int draws_at(bufs *b, double zc) {
   for (int j = 0; j < n; j++) x[j] = id_to_x(&P, j, pf_param_get(&run.params, P.idx[j]));
   double *J = malloc((size_t)P.m * (size_t)n * sizeof *J);
   int ok = J != NULL;
-  int gprobe = -1; /* the guard bits of the last interval probe */
+  pf_sim_stats sprobe = {0}; /* the statistics of the last interval probe */
   for (int th = 1; ok && th <= 2; th++) {
     o.nthreads = th;
     id_lane L;
@@ -110,23 +110,23 @@ static int draws_at(bufs *b, double zc) {
       int probed = 0;
       for (int j = 0; j < n; j++) probed += isfinite(res.nonlin[j]);
       CHECK(probed > 0);
-      gprobe = pf_sim_get_stats(L.sims[0])->guard;
+      sprobe = *pf_sim_get_stats(L.sims[0]);
     }
     if (ok) id_lane_free(&L);
   }
   /* r0 and the draws as before: every run decides for itself */
   const int gc = sim(b->ref, zc, COARSE);
   CHECK(gc >= 0);
+  const pf_guard_pin pc = pf_guard_decision(pf_sim_get_stats(b->ref));
   /* the last probe repeated the estimate's decision at the coarse tolerance */
-  CHECK(gprobe == (PF_GUARD_PINNED | (gc & PF_GUARD_REFINED)));
+  CHECK((sprobe.guard & PF_GUARD_PINNED) && pf_guard_decision(&sprobe) == pc);
   id_residuals_of(&P, 0, pf_sim_trace(b->ref), b->r0);
   int nflip = 0;
   for (int k = 0; ok && k < NDRAWS; k++) {
     CHECK(id_angle_draw(&P, &res, (size_t)k, 0, b->a) == PF_OK);
     CHECK(pf_sim_set_input_near(b->s, b->ref, b->a, PF_NEAR_MAX_DA, &err) == PF_OK);
-    const int g = sim(b->s, zc, COARSE);
-    CHECK(g >= 0);
-    b->flip[k] = ((g & PF_GUARD_REFINED) != 0) != ((gc & PF_GUARD_REFINED) != 0);
+    CHECK(sim(b->s, zc, COARSE) >= 0);
+    b->flip[k] = pf_guard_decision(pf_sim_get_stats(b->s)) != pc;
     nflip += b->flip[k];
     scores(&P, J, b->s, b->r0, b->u, b->gold + k * n);
   }
