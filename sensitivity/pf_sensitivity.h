@@ -190,7 +190,9 @@ typedef enum pf_spacing {
 } pf_spacing;
 
 /* n values from lo to hi inclusive (v[0] = lo and v[n-1] = hi exactly), linear or
- * logarithmic. n >= 1; n == 1 gives {lo}; for n >= 2, lo < hi. Returns PF_OK or
+ * logarithmic; an inner value within 8 rounding units of a decimal of at most 15 digits is
+ * that decimal (1.2 to 1.9 in 8 gives 1.8, not 1.7999999999999998), unless the step is
+ * too fine for that. n >= 1; n == 1 gives {lo}; for n >= 2, lo < hi. Returns PF_OK or
  * PF_ERR_INVALID. */
 pf_status pf_sweep_values(size_t n, double lo, double hi, pf_spacing spacing, double *v,
                     pf_error *err);

@@ -17,6 +17,7 @@
 #include "pf_sensitivity.h"
 #include "pf_random.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -451,13 +452,40 @@ static int pf_check_sweep(const char *fn, const char *what, size_t n, double lo,
   return PF_OK;
 }
 
-/* Value s of n of a validated sweep; the end points are exact. */
+/* v snapped to the decimal it stands for: the double nearest the shortest decimal of at
+ * most 15 digits (or 0)
+ * where that lies within 8 ulps of the scale (the span for linear spacing, |v| times the
+ * logarithms' magnitude for log spacing), so
+ * that 1.2:1.9:8 runs and prints 1.8, not 1.7999999999999998, and 1e-9:1e-6:4 gives 1e-08.
+ * Only where the step is a million times that distance, so the values stay distinct and
+ * in order. */
+static double pf_sweep_snap(double v, double step, double scale) {
+  const double tol = 8.0 * DBL_EPSILON * scale;
+  if (!(step > 1e6 * tol)) return v;
+  if (fabs(v) <= tol) return 0.0;
+  for (int digits = 1; digits <= 15; digits++) { /* the shortest decimal that is close */
+    char buf[32];
+    snprintf(buf, sizeof buf, "%.*g", digits, v);
+    const double d = strtod(buf, NULL);
+    if (fabs(d - v) <= tol) return d;
+  }
+  return v;
+}
+
+/* Value s of n of a validated sweep; the end points are exact, the others snapped to the
+ * decimal they stand for (pf_sweep_snap). */
 static double pf_sweep_value(size_t s, size_t n, double lo, double hi, pf_spacing sp) {
   if (s == 0 || n == 1) return lo;
   if (s == n - 1) return hi;
   const double f = (double)s / (double)(n - 1);
-  if (sp == PF_SPACING_LOG) return exp(log(lo) + f * (log(hi) - log(lo)));
-  return lo + f * (hi - lo);
+  if (sp == PF_SPACING_LOG) {
+    const double v = exp(log(lo) + f * (log(hi) - log(lo)));
+    /* exp's argument carries the rounding of log(lo) and log(hi): |log| ulps relative */
+    const double amp = fmax(1.0, fmax(fabs(log(lo)), fabs(log(hi))));
+    return pf_sweep_snap(v, v * expm1((log(hi) - log(lo)) / (double)(n - 1)), amp * fabs(v));
+  }
+  const double v = lo + f * (hi - lo);
+  return pf_sweep_snap(v, (hi - lo) / (double)(n - 1), fmax(fabs(v), hi - lo));
 }
 
 pf_status pf_sweep_values(size_t n, double lo, double hi, pf_spacing spacing, double *v,

@@ -418,6 +418,20 @@ static void test_plans(void) {
   CHECK(v[0] == 1e-3 && v[4] == 10.0);
   for (int s = 1; s < 5; s++) CHECK_NEAR(v[s] / v[s - 1], 10.0, 1e-12);
   CHECK(pf_sweep_values(1, 2.0, 2.0, PF_SPACING_LINEAR, v, &e) == PF_OK && v[0] == 2.0);
+  { /* inner values are the decimals they stand for, as a user types them */
+    double w[8];
+    CHECK(pf_sweep_values(8, 1.2, 1.9, PF_SPACING_LINEAR, w, &e) == PF_OK);
+    CHECK(w[5] == 1.7 && w[6] == 1.8 && w[4] == 1.6); /* 1.2 + (6/7) 0.7 = 1.7999999999999998 */
+    CHECK(pf_sweep_values(7, -0.3, 0.3, PF_SPACING_LINEAR, w, &e) == PF_OK);
+    CHECK(w[1] == -0.2 && w[3] == 0.0 && w[5] == 0.2);
+    CHECK(pf_sweep_values(4, 1e-9, 1e-6, PF_SPACING_LOG, w, &e) == PF_OK);
+    CHECK(w[1] == 1e-8 && w[2] == 1e-7);
+    CHECK(pf_sweep_values(3, 1.0, 1.0 + 1e-14, PF_SPACING_LINEAR, w, &e) == PF_OK); /* too fine to snap */
+    CHECK(w[0] < w[1] && w[1] < w[2] && w[1] == 1.0 + 0.5 * ((1.0 + 1e-14) - 1.0));
+    CHECK(pf_sweep_values(5, 0.1, 0.7, PF_SPACING_LINEAR, w, &e) == PF_OK);
+    for (int s = 1; s < 5; s++) CHECK(w[s] > w[s - 1]);
+    CHECK(w[2] == 0.4 && w[3] == 0.55);
+  }
   pf_clearerr(&e);
   CHECK(is_invalid(pf_sweep_values(5, 0.0, 1.0, PF_SPACING_LOG, v, &e), &e));
   pf_clearerr(&e);
