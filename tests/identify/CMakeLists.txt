@@ -12,14 +12,14 @@ if(TARGET pf_identify)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE pf_identify m)
+    # the synthetic runs are read from the source tree
+    target_compile_definitions(${name} PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
     add_test(NAME ${name} COMMAND ${name})
   endforeach()
 endif()
 
-# test_identify (identify/pf_identify.h): built by the glob above; it reads the synthetic
-# runs from the source tree.
+# test_identify (identify/pf_identify.h): built by the glob above.
 if(TARGET test_identify)
-  target_compile_definitions(test_identify PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_link_libraries(test_identify PRIVATE PkgConfig::GSL)
   set_tests_properties(test_identify PROPERTIES TIMEOUT 300)
 endif()
@@ -34,23 +34,12 @@ if(TARGET test_identify_coverage)
   set_tests_properties(test_identify_coverage PROPERTIES TIMEOUT 300)
 endif()
 
-# test_identify_fdguard: central differences across the accuracy guard's refine decision;
-# reads datasets/synthetic/steps_noisy.csv from the source tree.
-if(TARGET test_identify_fdguard)
-  target_compile_definitions(test_identify_fdguard PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  set_tests_properties(test_identify_fdguard PROPERTIES TIMEOUT 120)
-endif()
-
-# test_identify_guardwarn: identify names the accuracy guard's warnings on its simulations
-# at the estimate; reads datasets/synthetic/steps_clean.csv from the source tree.
-if(TARGET test_identify_guardwarn)
-  target_compile_definitions(test_identify_guardwarn PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  set_tests_properties(test_identify_guardwarn PROPERTIES TIMEOUT 120)
-endif()
-
-# test_identify_drawguard: the covariance's angle-error draws across the accuracy guard's
-# refine decision; reads datasets/synthetic/steps_noisy.csv from the source tree.
-if(TARGET test_identify_drawguard)
-  target_compile_definitions(test_identify_drawguard PRIVATE PF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  set_tests_properties(test_identify_drawguard PROPERTIES TIMEOUT 120)
-endif()
+# The accuracy guard's tests (datasets/synthetic/steps_noisy.csv or steps_clean.csv):
+# test_identify_fdguard, central differences across the guard's refine decision;
+# test_identify_guardwarn, identify names the guard's warnings on its simulations at the
+# estimate; test_identify_drawguard, the covariance's angle-error draws across that decision.
+foreach(name test_identify_fdguard test_identify_guardwarn test_identify_drawguard)
+  if(TARGET ${name})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 120)
+  endif()
+endforeach()

@@ -15,6 +15,7 @@
  */
 #include "pf_model.h"
 #include "model_internal.h" /* pf_sim_set_exact_kinematics, pf__sim_set_guard */
+#include "guard_run.h"
 #include "pf_math.h"
 #include "../pf_test.h"
 
@@ -33,15 +34,7 @@ static double max_diff(const double *a, const double *b, size_t n) {
 }
 
 static int run(const pf_params *p, const pf_run_data *in, pf_sim *s, int exact, int guard) {
-  pf_error err;
-  pf_model *m = pf_model_create(p, &err);
-  int st = m ? pf_sim_set_input(s, in->n, in->time_s, in->alpha1_rad, NULL, &err) : err.status;
-  pf_sim_set_exact_kinematics(s, exact);
-  pf__sim_set_guard(s, guard);
-  if (st == PF_OK) st = pf_simulate(m, s, &err);
-  if (st != PF_OK) fprintf(stderr, "simulation failed: %s\n", err.msg);
-  pf_model_destroy(m);
-  return st;
+  return pf_test_guard_run(p, in->n, in->time_s, in->alpha1_rad, s, exact, guard);
 }
 
 static void base(pf_params *p) {

@@ -21,6 +21,7 @@
  */
 #include "pf_model.h"
 #include "plant_rhs.h" /* pf_sim.ys, pf_sim_set_exact_kinematics, pf__sim_set_guard */
+#include "guard_run.h"
 #include "pf_math.h"
 #include "../pf_test.h"
 
@@ -165,15 +166,7 @@ static void setup(int k, fixture *f, pf_params *p) {
 /* One run of p on f's input into s: exact kinematics or not, the guard's refinement on or
  * off (pf__sim_set_guard). */
 static int run(const pf_params *p, fixture *f, pf_sim *s, int exact, int guard) {
-  pf_error err;
-  pf_model *m = pf_model_create(p, &err);
-  int st = m ? pf_sim_set_input(s, f->n, f->t, f->a, NULL, &err) : err.status;
-  pf_sim_set_exact_kinematics(s, exact);
-  pf__sim_set_guard(s, guard);
-  if (st == PF_OK) st = pf_simulate(m, s, &err);
-  if (st != PF_OK) fprintf(stderr, "simulation failed: %s\n", err.msg);
-  pf_model_destroy(m);
-  return st;
+  return pf_test_guard_run(p, f->n, f->t, f->a, s, exact, guard);
 }
 
 /* The reference of p into f->Fr. */
